@@ -87,8 +87,10 @@ pub fn load(path: &Path, config: &Config, groups: &[(&str, &VarMap)], device: &D
         .get("fingerprint")
         .and_then(|f| serde_json::from_str(f).ok())
         .ok_or_else(|| err("has no readable fingerprint".into()))?;
-    for (key, want) in fingerprint(config) {
-        let got = saved.get(&key).cloned().unwrap_or_default();
+    let want_all = fingerprint(config);
+    for key in ["game", "layout", "policy program", "blending program"] {
+        let want = want_all.get(key).cloned().unwrap_or_default();
+        let got = saved.get(key).cloned().unwrap_or_default();
         if got != want {
             return Err(err(format!(
                 "was saved with a different {key} ('{got}') than the config {} has ('{want}'); load it with the config it was trained with",

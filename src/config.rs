@@ -28,7 +28,12 @@ pub fn parse_yaml<T: DeserializeOwned>(file: &str, text: &str) -> Result<T> {
         let message = if path.is_empty() || path == "." {
             inner
         } else {
-            format!("field `{path}`: {inner}")
+            // serde_yaml may repeat (part of) the path at the front of its message.
+            let rest = match inner.split_once(": ") {
+                Some((head, tail)) if path.starts_with(head) => tail,
+                _ => &inner,
+            };
+            format!("field `{path}`: {rest}")
         };
         Error::Yaml { file: file.to_string(), message }
     })

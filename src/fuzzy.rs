@@ -115,11 +115,11 @@ mod tests {
         // [1, 1]: y = 1 + 0.01·ln 2 > 1, so S = y and LSE = 1 exactly (Eq. 2.23).
         let y = lse.reduce(&t(&[1.0, 1.0], &[1, 2]), 1).unwrap().to_vec1::<f64>().unwrap();
         assert!((y[0] - 1.0).abs() < 1e-12);
-        // γ = 0.5, [0.2, 0.4]: 0.5·ln(e^0.4 + e^0.8) = 0.5·ln(1.491825 + 2.225541) = 0.656298.
+        // γ = 0.5, [0.2, 0.4]: 0.5·ln(e^0.4 + e^0.8) = 0.5·ln(1.491825 + 2.225541) = 0.656508.
         let lse = TConorm::LogSumExp { gamma: 0.5 };
         let y = lse.reduce(&t(&[0.2, 0.4], &[1, 2]), 1).unwrap().to_vec1::<f64>().unwrap();
         assert!((y[0] - 0.5 * (0.4f64.exp() + 0.8f64.exp()).ln()).abs() < 1e-12);
-        assert!((y[0] - 0.656298).abs() < 1e-6);
+        assert!((y[0] - 0.656508).abs() < 1e-6);
     }
 
     #[test]

@@ -98,7 +98,7 @@ impl Reasoner {
         let mut int = Tensor::zeros((b, self.num_intensional), ext.dtype(), ext.device())?; // [B, G_i]
         let mut clauses = Vec::new();
         for _ in 0..self.steps {
-            let atoms = Tensor::cat(&[ext, &int], 1)?; // [B, G]
+            let atoms = Tensor::cat(&[ext, &int], 1)?.contiguous()?; // [B, G]
             clauses = self.clause_values(&atoms)?;
             let heads = self.heads(&clauses, b, ext.dtype(), ext.device())?; // [B, G_i]
             let stacked = Tensor::stack(&[&int, &heads], 2)?; // [B, G_i, 2]
@@ -132,7 +132,7 @@ impl Reasoner {
         let mut cols: Vec<&Tensor> = clauses.iter().collect();
         cols.push(&neutral);
         cols.push(&zero);
-        let all = Tensor::cat(&cols, 1)?; // [B, ΣH_c + 2]
+        let all = Tensor::cat(&cols, 1)?.contiguous()?; // [B, ΣH_c + 2]
         let g = all.index_select(&self.head_gather, 1)?; // [B, G_i·M]
         let g = g.reshape((b, self.num_intensional, self.head_width))?; // [B, G_i, M]
         Ok(self.tconorm.reduce(&g, 2)?)

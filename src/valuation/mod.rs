@@ -33,7 +33,7 @@ use crate::logic::Predicate;
 
 /// How an extensional predicate is grounded, as written in the config.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(try_from = "RawKind", into = "RawKind")]
 pub enum ValuationKind {
     /// A learned MLP over normalised offsets (Eq. 4.5).
     Learned,
@@ -43,6 +43,44 @@ pub enum ValuationKind {
     Exact,
     /// A proxy grid file (relative to the config) used directly as the valuation.
     Proxy(String),
+}
+
+/// The YAML forms of a [`ValuationKind`]: a name, or `{proxy: FILE}`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+enum RawKind {
+    Name(String),
+    Proxy {
+        /// Proxy grid file.
+        proxy: String,
+    },
+}
+
+impl TryFrom<RawKind> for ValuationKind {
+    type Error = String;
+
+    fn try_from(raw: RawKind) -> Result<Self, String> {
+        match raw {
+            RawKind::Proxy { proxy } => Ok(ValuationKind::Proxy(proxy)),
+            RawKind::Name(n) => match n.as_str() {
+                "learned" => Ok(ValuationKind::Learned),
+                "handcrafted" => Ok(ValuationKind::Handcrafted),
+                "exact" => Ok(ValuationKind::Exact),
+                _ => Err(format!("unknown valuation '{n}'; expected learned, handcrafted, exact or {{proxy: FILE}}")),
+            },
+        }
+    }
+}
+
+impl From<ValuationKind> for RawKind {
+    fn from(k: ValuationKind) -> RawKind {
+        match k {
+            ValuationKind::Learned => RawKind::Name("learned".into()),
+            ValuationKind::Handcrafted => RawKind::Name("handcrafted".into()),
+            ValuationKind::Exact => RawKind::Name("exact".into()),
+            ValuationKind::Proxy(proxy) => RawKind::Proxy { proxy },
+        }
+    }
 }
 
 /// One valuation function.

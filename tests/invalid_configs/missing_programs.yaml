@@ -1,0 +1,8 @@
+# expect: missing field `programs`
+game: kangaroo
+objects:
+  - { category: Player, max: 1, feature: orientation }
+  - { category: Monkey, max: 4 }
+  - { category: ThrownCoconut, max: 3 }
+  - { category: Ladder, max: 6 }
+valuations: { on_ladder: learned, left_of_ladder: learned, right_of_ladder: learned, close_by_monkey: learned, close_by_throwncoconut: learned }
