@@ -371,13 +371,14 @@ impl Config {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let label = path.display().to_string();
         let env = self.layout.type_env();
-        let blending = text.contains("neural_agent") || text.contains("logic_agent");
+        let ast = logic::parse_program(&label, &text)?;
+        let blending = ast.clauses.iter().any(|c| c.head.predicate == "neural_agent" || c.head.predicate == "logic_agent");
         let kind = if blending {
             ProgramKind::Blending
         } else {
             ProgramKind::Policy { actions: ALE_ACTIONS.iter().map(|s| s.to_string()).collect() }
         };
-        Ok(logic::load_program(&label, &text, &env, &kind)?)
+        Ok(logic::check_program(&ast, &env, &kind)?)
     }
 
     /// The valuation kind of an extensional predicate: the config's choice, else `exact` when

@@ -278,3 +278,54 @@ impl Program {
         self.predicates.iter().filter(|p| matches!(p.kind, PredicateKind::Extensional))
     }
 }
+
+/// What `groundrl logic check` reports about a program: its predicates and clauses with the
+/// number of ground atoms and ground rules over the layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProgramSummary {
+    /// The rule file.
+    pub file: String,
+    /// (name, argument types, extensional?, ground atoms).
+    pub predicates: Vec<(String, Vec<String>, bool, usize)>,
+    /// (clause text, weight if given, ground rules).
+    pub clauses: Vec<(String, Option<f64>, usize)>,
+}
+
+impl ProgramSummary {
+    /// Summarises a program grounded over a layout.
+    pub fn new(program: &Program, layout: &ObjectLayout) -> ProgramSummary {
+        let ground = GroundProgram::new(program, layout);
+        let atoms = |name: &str| {
+            ground.extensional.iter().chain(&ground.intensional).find(|b| b.name == name).map_or(0, AtomBlock::len)
+        };
+        ProgramSummary {
+            file: program.file.clone(),
+            predicates: program
+                .predicates
+                .iter()
+                .map(|p| (p.name.clone(), p.arg_types.clone(), matches!(p.kind, PredicateKind::Extensional), atoms(&p.name)))
+                .collect(),
+            clauses: (0..program.clauses.len())
+                .map(|i| (program.clause_text(i), program.clauses[i].weight, ground.groundings(i)))
+                .collect(),
+        }
+    }
+}
+
+impl std::fmt::Display for ProgramSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "{}: ok", self.file)?;
+        writeln!(f, "  predicates:")?;
+        for (name, types, ext, n) in &self.predicates {
+            let kind = if *ext { "extensional" } else { "intensional" };
+            writeln!(f, "    {name}({})  {kind}, {n} ground atoms", types.join(", "))?;
+        }
+        writeln!(f, "  clauses:")?;
+        let total: usize = self.clauses.iter().map(|c| c.2).sum();
+        for (text, w, n) in &self.clauses {
+            let w = w.map(|w| format!("{w} :: ")).unwrap_or_default();
+            writeln!(f, "    {w}{text}  ({n} groundings)")?;
+        }
+        write!(f, "  {} clauses, {total} groundings", self.clauses.len())
+    }
+}
