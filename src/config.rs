@@ -338,7 +338,7 @@ impl Config {
             return Err(Error::config(file, "reasoning.gamma", "must be positive (the thesis uses 0.01)"));
         }
         spec.reasoning.tconorm(file)?;
-        if spec.aligner.grid < 3 || spec.aligner.grid % 2 == 0 {
+        if spec.aligner.grid < 3 || spec.aligner.grid.is_multiple_of(2) {
             return Err(Error::config(
                 file,
                 "aligner.grid",
@@ -351,7 +351,7 @@ impl Config {
         if spec.aligner.c_ca < 0.0 {
             return Err(Error::config(file, "aligner.c_ca", "must be non-negative"));
         }
-        if spec.valuation_mlp.hidden.iter().any(|&h| h == 0) {
+        if spec.valuation_mlp.hidden.contains(&0) {
             return Err(Error::config(file, "valuation_mlp.hidden", "layer widths must be positive"));
         }
         let env = layout.type_env();

@@ -90,7 +90,7 @@ pub(crate) fn check_shape(
 ) -> Result<()> {
     let dims = t.dims();
     let ok = dims.len() == expected.len()
-        && dims.iter().zip(expected).all(|(d, e)| e.map_or(true, |e| e == *d));
+        && dims.iter().zip(expected).all(|(d, e)| e.is_none_or(|e| e == *d));
     if ok {
         Ok(())
     } else {

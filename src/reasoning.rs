@@ -72,10 +72,10 @@ impl Reasoner {
         for p in &producers {
             if p.is_empty() {
                 gather.push(zero);
-                gather.extend(std::iter::repeat(neutral).take(width - 1));
+                gather.extend(std::iter::repeat_n(neutral, width - 1));
             } else {
                 gather.extend(p);
-                gather.extend(std::iter::repeat(neutral).take(width - p.len()));
+                gather.extend(std::iter::repeat_n(neutral, width - p.len()));
             }
         }
         let head_gather = Tensor::from_slice(&gather, gather.len(), device)?;

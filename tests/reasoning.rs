@@ -136,8 +136,8 @@ fn seaquest_programs_reason_over_their_layout() {
     put_row(&mut s, 1, [1.0, 90.0, 100.0, 0.0]);
     let state = Tensor::from_vec(s, (1, e, 4), &Device::Cpu).unwrap();
     let beta = blender.forward(&state).unwrap().probs.to_vec2::<f64>().unwrap()[0][0];
-    // Three logic clauses true (visible_diver 1, oxygen_low 0, full_divers 0) vs one neural:
-    // β = e^{10·0.99} / (e^{10·0.99} + e^{10·γ ln(…)}+…) — both sides near equal, β ≈ 0.5.
+    // neural_agent via close_by_enemy (0.99) against logic_agent via visible_diver (1.0), the
+    // other clauses near 0: β = Σ_neural e^{10 v} / Σ_all e^{10 v} ≈ e^{9.9} / (e^{9.9} + e^{10} + 3) ≈ 0.47.
     assert!((0.3..0.7).contains(&beta), "β = {beta}");
 }
 
