@@ -61,6 +61,13 @@ pub enum Error {
         /// The shape that arrived.
         got: Vec<usize>,
     },
+    /// The Python side (interpreter, virtualenv, ale-py, ROMs) is missing or broken; the message
+    /// says what to run.
+    #[error("Python side: {0}")]
+    Python(String),
+    /// The emulator failed while running.
+    #[error("emulator: {0}")]
+    Emulator(String),
     /// An argument given through the API is invalid.
     #[error("{0}")]
     Invalid(String),

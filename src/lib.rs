@@ -7,6 +7,7 @@
 
 pub mod aligner;
 pub mod checkpoint;
+pub mod emulator;
 pub mod config;
 pub mod error;
 pub mod fuzzy;
@@ -14,7 +15,9 @@ pub mod grounding;
 pub mod heatmap;
 pub mod layout;
 pub mod logic;
+pub mod objects;
 pub mod logic_policy;
+pub mod provision;
 pub mod reasoning;
 pub mod valuation;
 

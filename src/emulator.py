@@ -1,0 +1,52 @@
+"""Glue between groundrl's emulator bridge and ale-py: the only Python of the project.
+
+Every function takes plain values and returns plain values or the ALEInterface object."""
+
+import ale_py
+import ale_py.roms
+import numpy as np
+
+PINNED_ALE = "0.12.1"
+
+
+def check():
+    """Returns the ale-py version, raising if it is not the pinned one."""
+    if ale_py.__version__ != PINNED_ALE:
+        raise RuntimeError(f"ale-py {ale_py.__version__} is installed, groundrl needs {PINNED_ALE}")
+    return ale_py.__version__
+
+
+def make(repeat_action_probability, max_frames):
+    """An ALE with frame skip 1 (groundrl repeats frames itself, to modify RAM before each)."""
+    ale = ale_py.ALEInterface()
+    ale.setLoggerMode(ale_py.LoggerMode.Error)
+    ale.setFloat("repeat_action_probability", float(repeat_action_probability))
+    ale.setInt("frame_skip", 1)
+    ale.setInt("max_num_frames_per_episode", int(max_frames))
+    return ale
+
+
+def rom_path(game):
+    """Path of a ROM bundled with ale-py, or None."""
+    if game not in ale_py.roms.get_all_rom_ids():
+        return None
+    return str(ale_py.roms.get_rom_path(game))
+
+
+def load(ale, rom, seed, mode, difficulty):
+    """Seeds the ALE as gymnasium's reset(seed=s) does, loads the ROM and resets the game."""
+    ss = np.random.SeedSequence(int(seed))
+    _, ale_seed = ss.generate_state(n_words=2)
+    ale.setInt("random_seed", int(np.array(ale_seed, dtype=np.uint32).astype(np.int32)))
+    ale.loadROM(rom)
+    if mode is not None:
+        ale.setMode(int(mode))
+    if difficulty is not None:
+        ale.setDifficulty(int(difficulty))
+    ale.reset_game()
+    return None
+
+
+def actions(ale):
+    """The 18 ALE actions in ALE order."""
+    return list(ale.getLegalActionSet())

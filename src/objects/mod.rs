@@ -1,0 +1,123 @@
+//! Objects from RAM (OCAtari 2.2.1, "ram" mode): the fixed-length slot list OCAtari reports for
+//! each game, re-implemented from the 128-byte Atari RAM (reference/atari-objects.md).
+
+pub mod kangaroo;
+pub mod seaquest;
+
+/// One detected object, as OCAtari reports it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GameObject {
+    /// OCAtari's class name, e.g. `Player`, `ThrownCoconut`.
+    pub category: &'static str,
+    /// Top-left x of the bounding box.
+    pub x: i32,
+    /// Top-left y of the bounding box.
+    pub y: i32,
+    /// Width.
+    pub w: i32,
+    /// Height.
+    pub h: i32,
+    /// Orientation (16-point compass: E = 4, W = 12), for objects that carry one.
+    pub orientation: Option<u8>,
+    /// Value of value-carrying objects (scores, time, lives, oxygen).
+    pub value: Option<i32>,
+}
+
+/// Orientation E (facing right).
+pub const EAST: u8 = 4;
+/// Orientation W (facing left).
+pub const WEST: u8 = 12;
+
+/// A game's object detector: keeps the slot list (and the history OCAtari keeps) between
+/// detections. `None` is OCAtari's NoObject.
+pub trait Detector: Send {
+    /// Re-creates the initial slot list (OCAtari's reset) and runs one detection on `ram`.
+    fn reset(&mut self, ram: &[u8; 128]);
+    /// Runs one detection on the RAM after an agent step.
+    fn detect(&mut self, ram: &[u8; 128]);
+    /// The current slots, in OCAtari's order (40/43 Kangaroo, 42/45 Seaquest for hud off/on).
+    fn slots(&self) -> &[Option<GameObject>];
+}
+
+/// A game groundrl knows the objects of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Game {
+    /// Kangaroo.
+    Kangaroo,
+    /// Seaquest.
+    Seaquest,
+}
+
+impl Game {
+    /// The game by name (`kangaroo`, `seaquest`).
+    pub fn from_name(name: &str) -> Option<Game> {
+        match name.to_ascii_lowercase().as_str() {
+            "kangaroo" => Some(Game::Kangaroo),
+            "seaquest" => Some(Game::Seaquest),
+            _ => None,
+        }
+    }
+
+    /// The ALE ROM name.
+    pub fn rom(&self) -> &'static str {
+        match self {
+            Game::Kangaroo => "kangaroo",
+            Game::Seaquest => "seaquest",
+        }
+    }
+
+    /// A fresh detector with or without the HUD slots.
+    pub fn detector(&self, hud: bool) -> Box<dyn Detector> {
+        match self {
+            Game::Kangaroo => Box::new(kangaroo::Kangaroo::new(hud)),
+            Game::Seaquest => Box::new(seaquest::Seaquest::new(hud)),
+        }
+    }
+}
+
+impl GameObject {
+    /// Centre of the bounding box, (x + w/2, y + h/2), as OCAtari computes it.
+    pub fn center(&self) -> (f32, f32) {
+        (self.x as f32 + self.w as f32 / 2.0, self.y as f32 + self.h as f32 / 2.0)
+    }
+}
+
+/// One slot as JSON: `{"category", "x", "y", "w", "h", "orientation", "value"}` or
+/// `{"category": "NoObject"}` (the format of `groundrl objects`).
+pub fn slot_json(slot: &Option<GameObject>) -> serde_json::Value {
+    match slot {
+        None => serde_json::json!({ "category": "NoObject" }),
+        Some(o) => serde_json::json!({
+            "category": o.category, "x": o.x, "y": o.y, "w": o.w, "h": o.h,
+            "orientation": o.orientation, "value": o.value,
+        }),
+    }
+}
+
+/// The object-centric state Z ∈ R^{E×4} of the thesis (Section 5.1.1) from a slot list: the
+/// k-th present object of a category goes to row offset(category) + k, as
+/// `[1, centre x, centre y, orientation or value]` (the layout says which); categories the
+/// layout does not list are left out, and objects beyond a category's count are dropped.
+pub fn state_rows(slots: &[Option<GameObject>], layout: &crate::layout::ObjectLayout) -> Vec<f32> {
+    use crate::layout::{Feature, FEATURES};
+    let mut state = vec![0f32; layout.num_rows() * FEATURES];
+    let mut seen = vec![0usize; layout.categories().len()];
+    for o in slots.iter().flatten() {
+        let Some(ci) = layout.categories().iter().position(|c| c.name == o.category) else { continue };
+        let c = &layout.categories()[ci];
+        if seen[ci] >= c.count {
+            continue;
+        }
+        let row = c.offset + seen[ci];
+        seen[ci] += 1;
+        let (x, y) = o.center();
+        let extra = match c.feature {
+            Feature::Orientation => o.orientation.map_or(0.0, f32::from),
+            Feature::Value => o.value.map_or(0.0, |v| v as f32),
+            Feature::None => 0.0,
+        };
+        state[row * FEATURES..(row + 1) * FEATURES].copy_from_slice(&[1.0, x, y, extra]);
+    }
+    state
+}
