@@ -40,3 +40,49 @@ fn logic_check_fails_with_the_position_of_the_first_error() {
     let (ok, _, err) = groundrl(&["logic", "check", "--config", "tests/invalid_configs/unknown_field.yaml"]);
     assert!(!ok && err.contains("unknown_field.yaml") && err.contains("learning_rate"), "{err}");
 }
+
+#[test]
+fn objects_command_reproduces_ocatari_on_the_fixtures() {
+    use std::io::{BufRead, Write};
+    for (file, game, hud) in [("kangaroo_scripted_child", "kangaroo", true), ("seaquest_random_long_s4", "seaquest", false)] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/fixtures/objects/{file}.jsonl.gz"));
+        let lines: Vec<serde_json::Value> = std::io::BufReader::new(flate2::read::GzDecoder::new(std::fs::File::open(path).unwrap()))
+            .lines()
+            .map(|l| serde_json::from_str(&l.unwrap()).unwrap())
+            .skip(1)
+            .collect();
+        let input: String = lines.iter().map(|l| serde_json::json!({"kind": l["kind"], "ram": l["ram"]}).to_string() + "\n").collect();
+        let mut args = vec!["objects", "--game", game];
+        if hud {
+            args.push("--hud");
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_groundrl")).args(&args).stdin(std::process::Stdio::piped()).stdout(std::process::Stdio::piped()).spawn().unwrap();
+        // Feed stdin from another thread: the child's output would fill the pipe otherwise.
+        let mut stdin = child.stdin.take().unwrap();
+        let feeder = std::thread::spawn(move || stdin.write_all(input.as_bytes()).unwrap());
+        let out = child.wait_with_output().unwrap();
+        feeder.join().unwrap();
+        assert!(out.status.success());
+        let got: Vec<serde_json::Value> = String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        assert_eq!(got.len(), lines.len());
+        for (n, (g, want)) in got.iter().zip(&lines).enumerate() {
+            let want = want["objects"].as_array().unwrap();
+            let g = g["objects"].as_array().unwrap();
+            assert_eq!(g.len(), if hud { want.len() } else { 42 });
+            for (slot, (g, w)) in g.iter().zip(want).enumerate() {
+                let expect = if w.is_null() {
+                    serde_json::json!({"category": "NoObject"})
+                } else {
+                    serde_json::json!({"category": w[0], "x": w[1], "y": w[2], "w": w[3], "h": w[4], "orientation": w[5], "value": w[6]})
+                };
+                assert_eq!(g, &expect, "{file} step {n} slot {slot}");
+            }
+        }
+    }
+    // Bad input names the line.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_groundrl")).args(["objects", "--game", "kangaroo"]).stdin(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    child.stdin.take().unwrap().write_all(b"{\"ram\": [1, 2]}\n").unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("stdin line 1: `ram` has 2 entries, expected 128"));
+}

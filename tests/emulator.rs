@@ -41,3 +41,37 @@ fn seeding_is_reproducible() {
     };
     assert_eq!(run(5), run(5));
 }
+
+/// Replays the actions of a recorded plain OCAtari run (ALE v5: 4 frames per step, sticky
+/// actions per frame, seeded like gymnasium) and checks that the RAM matches at every step.
+fn replay(fixture: &str, game: &str) {
+    use std::io::BufRead;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/objects").join(fixture);
+    let f = flate2::read::GzDecoder::new(std::fs::File::open(&path).unwrap());
+    let lines: Vec<serde_json::Value> = std::io::BufReader::new(f).lines().map(|l| serde_json::from_str(&l.unwrap()).unwrap()).collect();
+    let seed = lines[0]["seed"].as_u64().unwrap();
+    let mut emu = Emulator::new(game, &EmulatorSettings::default(), seed).unwrap();
+    let mut first = true;
+    for (n, line) in lines.iter().enumerate().skip(1) {
+        match line["kind"].as_str().unwrap() {
+            "reset" if first => first = false,
+            "reset" => emu.reset(None).unwrap(),
+            _ => {
+                let a = line["action"].as_u64().unwrap() as usize;
+                let mut reward = 0;
+                for _ in 0..4 {
+                    reward += emu.act(a).unwrap();
+                }
+                assert_eq!(reward as f64, line["reward"].as_f64().unwrap(), "{fixture} line {}: reward", n + 1);
+            }
+        }
+        let want: Vec<u8> = line["ram"].as_array().unwrap().iter().map(|b| b.as_u64().unwrap() as u8).collect();
+        assert_eq!(emu.ram().unwrap().to_vec(), want, "{fixture} line {}: RAM", n + 1);
+    }
+}
+
+#[test]
+fn stepping_reproduces_recorded_ocatari_runs() {
+    replay("kangaroo_random_s0.jsonl.gz", "kangaroo");
+    replay("seaquest_random_s1.jsonl.gz", "seaquest");
+}

@@ -24,6 +24,16 @@ enum Command {
         #[command(subcommand)]
         command: LogicCommand,
     },
+    /// Objects from RAM as OCAtari 2.2.1 reports them: reads JSON lines with a `ram` array of 128
+    /// bytes from stdin (`"kind": "reset"` starts an episode), writes `{"objects": [...]}` lines.
+    Objects {
+        /// kangaroo or seaquest.
+        #[arg(long)]
+        game: String,
+        /// Include the HUD slots (score, time or oxygen, lives).
+        #[arg(long)]
+        hud: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -52,6 +62,14 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Objects { game, hud } => {
+            let game = groundrl::objects::Game::from_name(&game)
+                .with_context(|| format!("unknown game '{game}'; games: kangaroo, seaquest"))?;
+            let stdin = std::io::stdin().lock();
+            let stdout = std::io::BufWriter::new(std::io::stdout().lock());
+            groundrl::objects::run_stream(game, hud, stdin, stdout)?;
+            Ok(())
+        }
         Command::Logic { command: LogicCommand::Check { config, programs } } => {
             let config = Config::load_or_builtin(&config).with_context(|| format!("loading config '{config}'"))?;
             if programs.is_empty() {

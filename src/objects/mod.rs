@@ -121,3 +121,50 @@ pub fn state_rows(slots: &[Option<GameObject>], layout: &crate::layout::ObjectLa
     }
     state
 }
+
+/// The `groundrl objects` stream: reads JSON lines each holding a `ram` array of 128 bytes (a
+/// line with `"kind": "reset"` starts a new episode, as OCAtari's reset) and writes one line
+/// `{"objects": [...]}` per input line, in OCAtari's slot order. Blank lines are skipped.
+pub fn run_stream(
+    game: Game,
+    hud: bool,
+    input: impl std::io::BufRead,
+    mut output: impl std::io::Write,
+) -> crate::Result<usize> {
+    use crate::Error;
+    let mut det = game.detector(hud);
+    let mut n = 0;
+    for (i, line) in input.lines().enumerate() {
+        let line = line.map_err(|e| Error::Invalid(format!("stdin line {}: {e}", i + 1)))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let v: serde_json::Value = serde_json::from_str(&line)
+            .map_err(|e| Error::Invalid(format!("stdin line {}: not JSON ({e})", i + 1)))?;
+        let ram = parse_ram(&v).map_err(|m| Error::Invalid(format!("stdin line {}: {m}", i + 1)))?;
+        if v.get("kind").and_then(|k| k.as_str()) == Some("reset") {
+            det.reset(&ram);
+        } else {
+            det.detect(&ram);
+        }
+        let objects: Vec<serde_json::Value> = det.slots().iter().map(slot_json).collect();
+        serde_json::to_writer(&mut output, &serde_json::json!({ "objects": objects }))
+            .map_err(|e| Error::Invalid(format!("writing output: {e}")))?;
+        output.write_all(b"\n").map_err(|e| Error::Invalid(format!("writing output: {e}")))?;
+        n += 1;
+    }
+    output.flush().map_err(|e| Error::Invalid(format!("writing output: {e}")))?;
+    Ok(n)
+}
+
+fn parse_ram(v: &serde_json::Value) -> Result<[u8; 128], String> {
+    let arr = v.get("ram").and_then(|r| r.as_array()).ok_or("expected a field `ram` with an array of 128 integers")?;
+    if arr.len() != 128 {
+        return Err(format!("`ram` has {} entries, expected 128", arr.len()));
+    }
+    let mut ram = [0u8; 128];
+    for (i, b) in arr.iter().enumerate() {
+        ram[i] = b.as_u64().filter(|b| *b <= 255).ok_or_else(|| format!("`ram[{i}]` is {b}, expected an integer 0–255"))? as u8;
+    }
+    Ok(ram)
+}
