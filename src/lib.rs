@@ -8,6 +8,7 @@
 pub mod aligner;
 pub mod checkpoint;
 pub mod emulator;
+pub mod env;
 pub mod config;
 pub mod error;
 pub mod fuzzy;
@@ -19,6 +20,7 @@ pub mod objects;
 pub mod logic_policy;
 pub mod provision;
 pub mod reasoning;
+pub mod rng;
 pub mod valuation;
 
 pub use error::{Error, Result};

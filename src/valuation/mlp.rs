@@ -62,7 +62,7 @@ pub fn seeded_init(varmap: &candle_nn::VarMap, seed: u64) -> Result<()> {
         let base = name.trim_end_matches(".bias").trim_end_matches(".weight");
         data.get(&format!("{base}.weight")).and_then(|w| w.dims().get(1).copied()).unwrap_or(1)
     };
-    let mut rng = SplitMix64(seed);
+    let mut rng = crate::rng::SplitMix64::new(seed);
     for name in names {
         let var = &data[name];
         let bound = 1.0 / (fan_in(name) as f64).sqrt();
@@ -72,21 +72,4 @@ pub fn seeded_init(varmap: &candle_nn::VarMap, seed: u64) -> Result<()> {
         var.set(&t)?;
     }
     Ok(())
-}
-
-/// SplitMix64: a small, well-mixed, seedable generator.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
 }

@@ -1,0 +1,310 @@
+//! The Atari environments of the thesis (Sections 5.1.3, 5.1.4): the real Kangaroo and Seaquest
+//! ROMs through the emulator bridge, objects from RAM as OCAtari reports them, HackAtari's game
+//! modifications, and the stage settings: goal-only or shaped reward, episode cap, agent-level
+//! action repeat and a goals counter.
+//!
+//! One env step is HackAtari's loop (reference/atari-objects.md §5.1): for each of `frameskip`
+//! frames, apply all modifications, then emulate; if an early frame ends the game the remaining
+//! early frames are skipped and the final frame still runs; then one object detection.
+
+pub mod modifications;
+
+use serde::{Deserialize, Serialize};
+
+use crate::emulator::{Emulator, EmulatorSettings};
+use crate::error::Result;
+use crate::objects::{Detector, Game, GameObject};
+use crate::rng::SplitMix64;
+use modifications::Modification;
+
+/// How rewards are given (Section 5.1.3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum RewardMode {
+    /// The game's score difference.
+    Game,
+    /// `goal` for reaching the level's goal, `points` for a step with any other in-game points.
+    /// Stage 1: goal 1, points 0 (goal-only); stage 2: goal 20, points 1.
+    Shaped {
+        /// Reward for a goal.
+        goal: f64,
+        /// Reward for a step with other in-game points.
+        points: f64,
+    },
+}
+
+/// Settings of one environment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvSpec {
+    /// Emulated frames per env step (ALE v5: 4).
+    #[serde(default = "default_frameskip")]
+    pub frameskip: u32,
+    /// Sticky-action probability, applied per frame (ALE v5: 0.25).
+    #[serde(default = "default_sticky")]
+    pub repeat_action_probability: f64,
+    /// ALE's frame cap per episode (ALE v5: 108 000).
+    #[serde(default = "default_max_frames")]
+    pub max_frames: u32,
+    /// HackAtari modification names.
+    #[serde(default)]
+    pub modifications: Vec<String>,
+    /// Reward mode.
+    #[serde(default = "default_reward")]
+    pub reward: RewardMode,
+    /// Episode cap in agent steps (stage 1: 3000), `None` for none.
+    #[serde(default)]
+    pub max_episode_steps: Option<u32>,
+    /// Agent-level action repeat: each agent action is held for this many env steps (stage 1: 4).
+    #[serde(default = "default_repeat")]
+    pub action_repeat: u32,
+    /// Include OCAtari's HUD slots in the object list.
+    #[serde(default)]
+    pub hud: bool,
+}
+
+fn default_frameskip() -> u32 {
+    4
+}
+fn default_sticky() -> f64 {
+    0.25
+}
+fn default_max_frames() -> u32 {
+    108_000
+}
+fn default_reward() -> RewardMode {
+    RewardMode::Game
+}
+fn default_repeat() -> u32 {
+    1
+}
+
+impl Default for EnvSpec {
+    fn default() -> Self {
+        EnvSpec {
+            frameskip: default_frameskip(),
+            repeat_action_probability: default_sticky(),
+            max_frames: default_max_frames(),
+            modifications: Vec::new(),
+            reward: default_reward(),
+            max_episode_steps: None,
+            action_repeat: default_repeat(),
+            hud: false,
+        }
+    }
+}
+
+/// What one agent step returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepResult {
+    /// The reward under the reward mode.
+    pub reward: f64,
+    /// The game's own score difference over the step.
+    pub game_reward: i32,
+    /// The game is over.
+    pub terminated: bool,
+    /// The episode was cut (ALE's frame cap or the episode cap).
+    pub truncated: bool,
+    /// Goals reached in this step.
+    pub goals: u32,
+    /// Goals reached so far in the episode (the step info's goals counter).
+    pub episode_goals: u32,
+}
+
+/// One real Atari environment.
+pub struct AtariEnv {
+    game: Game,
+    spec: EnvSpec,
+    emu: Emulator,
+    detector: Box<dyn Detector>,
+    mods: Vec<Modification>,
+    rng: SplitMix64,
+    ram: [u8; 128],
+    writes: Vec<(usize, u8)>,
+    episode_start: bool,
+    episode_steps: u32,
+    episode_goals: u32,
+    seed: u64,
+    seeded: bool,
+}
+
+impl std::fmt::Debug for AtariEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AtariEnv").field("game", &self.game).field("spec", &self.spec).finish()
+    }
+}
+
+impl AtariEnv {
+    /// An environment for `game`, seeded with `seed` (the emulator is seeded as gymnasium's
+    /// `reset(seed)`; later resets continue its random streams).
+    pub fn new(game: Game, spec: &EnvSpec, seed: u64) -> Result<AtariEnv> {
+        let mods = modifications::parse(game, &spec.modifications)?;
+        if spec.frameskip == 0 || spec.action_repeat == 0 {
+            return Err(crate::Error::Invalid("frameskip and action_repeat must be at least 1".into()));
+        }
+        let settings = EmulatorSettings { repeat_action_probability: spec.repeat_action_probability, max_frames: spec.max_frames, ..Default::default() };
+        let emu = Emulator::new(game.rom(), &settings, seed)?;
+        Ok(AtariEnv {
+            game,
+            spec: spec.clone(),
+            emu,
+            detector: game.detector(spec.hud),
+            mods,
+            rng: SplitMix64::new(seed ^ 0x5EED_0F_A7A2),
+            ram: [0; 128],
+            writes: Vec::new(),
+            episode_start: true,
+            episode_steps: 0,
+            episode_goals: 0,
+            seed,
+            seeded: true,
+        })
+    }
+
+    /// Builds an env with modifications given directly (e.g. HackAtari-exact variants).
+    pub fn with_modifications(game: Game, spec: &EnvSpec, seed: u64, mods: Vec<Modification>) -> Result<AtariEnv> {
+        let mut env = Self::new(game, &EnvSpec { modifications: Vec::new(), ..spec.clone() }, seed)?;
+        env.mods = mods;
+        Ok(env)
+    }
+
+    /// Starts a new episode: resets the game (the first reset after construction keeps the
+    /// seeded state) and re-creates the object list.
+    pub fn reset(&mut self) -> Result<&[Option<GameObject>]> {
+        if self.seeded {
+            self.seeded = false;
+        } else {
+            self.emu.reset(None)?;
+        }
+        self.ram = self.emu.ram()?;
+        self.detector.reset(&self.ram);
+        self.episode_start = true;
+        self.episode_steps = 0;
+        self.episode_goals = 0;
+        Ok(self.detector.slots())
+    }
+
+    /// Re-seeds the emulator and resets (gymnasium's `reset(seed=s)`).
+    pub fn reset_with_seed(&mut self, seed: u64) -> Result<&[Option<GameObject>]> {
+        self.seed = seed;
+        self.emu.reset(Some(seed))?;
+        self.seeded = true;
+        self.reset()
+    }
+
+    /// One agent step with ALE action `action` (held for `action_repeat` env steps).
+    pub fn step(&mut self, action: usize) -> Result<StepResult> {
+        let mut out = StepResult { reward: 0.0, game_reward: 0, terminated: false, truncated: false, goals: 0, episode_goals: 0 };
+        for _ in 0..self.spec.action_repeat {
+            let (game_reward, goal) = self.env_step(action)?;
+            out.game_reward += game_reward;
+            out.goals += u32::from(goal);
+            out.reward += match self.spec.reward {
+                RewardMode::Game => game_reward as f64,
+                RewardMode::Shaped { goal: g, points } => {
+                    if goal {
+                        g
+                    } else if game_reward > 0 && self.points_count() {
+                        points
+                    } else {
+                        0.0
+                    }
+                }
+            };
+            out.terminated = self.emu.game_over()?;
+            out.truncated = self.emu.truncated()?;
+            if out.terminated || out.truncated {
+                break;
+            }
+        }
+        self.episode_steps += 1;
+        self.episode_goals += out.goals;
+        if let Some(cap) = self.spec.max_episode_steps {
+            if self.episode_steps >= cap && !out.terminated {
+                out.truncated = true;
+            }
+        }
+        out.episode_goals = self.episode_goals;
+        Ok(out)
+    }
+
+    /// HackAtari's step: modifications before every frame, then one detection.
+    fn env_step(&mut self, action: usize) -> Result<(i32, bool)> {
+        let n = self.spec.frameskip;
+        let mut reward = 0;
+        let mut i = 0;
+        while i < n {
+            self.modify()?;
+            reward += self.emu.act(action)?;
+            if i + 1 < n && self.emu.game_over()? {
+                i = n - 1; // skip to the final frame, which still runs
+            } else {
+                i += 1;
+            }
+        }
+        let prev = self.ram;
+        self.ram = self.emu.ram()?;
+        self.detector.detect(&self.ram);
+        Ok((reward, self.goal_reached(&prev)))
+    }
+
+    fn modify(&mut self) -> Result<()> {
+        if self.mods.is_empty() {
+            self.episode_start = false;
+            return Ok(());
+        }
+        let ram = self.emu.ram()?;
+        let coin = self.episode_start && self.rng.coin();
+        self.writes.clear();
+        for m in &self.mods {
+            m.writes(&ram, self.episode_start, coin, &mut self.writes);
+        }
+        self.episode_start = false;
+        for i in 0..self.writes.len() {
+            let (idx, v) = self.writes[i];
+            if ram[idx] != v {
+                self.emu.set_ram(idx, v)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Goal detectors (reference/atari-objects.md §7): Kangaroo, the player's row becomes 0 (the
+    /// child is reached); Seaquest, the sub surfaces (depth byte 13 after > 13) with six divers.
+    fn goal_reached(&self, prev: &[u8; 128]) -> bool {
+        match self.game {
+            Game::Kangaroo => self.ram[16] == 0 && prev[16] != 0,
+            Game::Seaquest => self.ram[97] == 13 && prev[97] > 13 && self.ram[62] == 6,
+        }
+    }
+
+    /// Whether in-game points count as "other points" now: not while the level bonus of a reached
+    /// goal is paid (Kangaroo: player on the top row; Seaquest: at the surface, where the rescue
+    /// tally is paid).
+    fn points_count(&self) -> bool {
+        match self.game {
+            Game::Kangaroo => self.ram[16] != 0,
+            Game::Seaquest => self.ram[97] > 13,
+        }
+    }
+
+    /// The current object slots (OCAtari's order).
+    pub fn objects(&self) -> &[Option<GameObject>] {
+        self.detector.slots()
+    }
+
+    /// The RAM after the last step.
+    pub fn ram(&self) -> &[u8; 128] {
+        &self.ram
+    }
+
+    /// The game.
+    pub fn game(&self) -> Game {
+        self.game
+    }
+
+    /// The emulator, for screens.
+    pub fn emulator(&self) -> &Emulator {
+        &self.emu
+    }
+}
