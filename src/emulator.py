@@ -18,8 +18,8 @@ def check():
 
 def make(repeat_action_probability, max_frames):
     """An ALE with frame skip 1 (groundrl repeats frames itself, to modify RAM before each)."""
+    ale_py.ALEInterface.setLoggerMode(ale_py.LoggerMode.Error)
     ale = ale_py.ALEInterface()
-    ale.setLoggerMode(ale_py.LoggerMode.Error)
     ale.setFloat("repeat_action_probability", float(repeat_action_probability))
     ale.setInt("frame_skip", 1)
     ale.setInt("max_num_frames_per_episode", int(max_frames))
@@ -50,3 +50,27 @@ def load(ale, rom, seed, mode, difficulty):
 def actions(ale):
     """The 18 ALE actions in ALE order."""
     return list(ale.getLegalActionSet())
+
+
+def frames(ale, action, n, first_writes, writes):
+    """HackAtari's step loop for modifications that need no RAM reading: before each of n
+    frames write RAM (first_writes before the first), then emulate; an early frame that ends the
+    game skips to the final frame. Returns (reward, game_over, ram bytes)."""
+    reward = 0
+    i = 0
+    while i < n:
+        for idx, val in (first_writes if i == 0 else writes):
+            ale.setRAM(idx, val)
+        reward += ale.act(action)
+        if i + 1 < n and ale.game_over(with_truncation=False):
+            i = n - 1
+        else:
+            i += 1
+    return int(reward), bool(ale.game_over(with_truncation=False)), ale.getRAM().tobytes()
+
+
+def frame(ale, action, writes):
+    """One frame after the RAM writes; returns (reward, game_over)."""
+    for idx, val in writes:
+        ale.setRAM(idx, val)
+    return int(ale.act(action)), bool(ale.game_over(with_truncation=False))

@@ -150,6 +150,32 @@ impl Emulator {
         })
     }
 
+    /// Emulates `n` frames with `action` (HackAtari's loop: `first_writes` before the first
+    /// frame, `writes` before each later one; an early game over skips to the final frame) in
+    /// one call; returns (reward, game over, RAM after the last frame).
+    pub fn frames(&mut self, action: usize, n: u32, first_writes: &[(usize, u8)], writes: &[(usize, u8)]) -> Result<(i32, bool, [u8; 128])> {
+        let a = self.actions.get(action).ok_or_else(|| Error::Invalid(format!("action {action} is not one of the 18 ALE actions")))?;
+        Python::attach(|py| {
+            let g = glue(py)?;
+            let r = g
+                .call_method1("frames", (self.ale.bind(py), a.bind(py), n, first_writes.to_vec(), writes.to_vec()))
+                .map_err(|e| py_err(py, "frames", e))?;
+            let (reward, over, ram): (i32, bool, Vec<u8>) = r.extract().map_err(|e| py_err(py, "frames", e))?;
+            let ram = ram.try_into().map_err(|_| Error::Emulator("getRAM did not return 128 bytes".into()))?;
+            Ok((reward, over, ram))
+        })
+    }
+
+    /// Emulates one frame after the RAM writes; returns (reward, game over).
+    pub fn frame(&mut self, action: usize, writes: &[(usize, u8)]) -> Result<(i32, bool)> {
+        let a = self.actions.get(action).ok_or_else(|| Error::Invalid(format!("action {action} is not one of the 18 ALE actions")))?;
+        Python::attach(|py| {
+            let g = glue(py)?;
+            let r = g.call_method1("frame", (self.ale.bind(py), a.bind(py), writes.to_vec())).map_err(|e| py_err(py, "frame", e))?;
+            r.extract().map_err(|e| py_err(py, "frame", e))
+        })
+    }
+
     /// Writes one RAM byte (game modifications).
     pub fn set_ram(&mut self, index: usize, value: u8) -> Result<()> {
         if index >= 128 {

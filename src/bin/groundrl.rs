@@ -24,6 +24,14 @@ enum Command {
         #[command(subcommand)]
         command: LogicCommand,
     },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
+    /// Internal: serve envs of a vector env over stdin/stdout (started by the trainer).
+    #[command(name = "__env-worker", hide = true)]
+    EnvWorker,
     /// Objects from RAM as OCAtari 2.2.1 reports them: reads JSON lines with a `ram` array of 128
     /// bytes from stdin (`"kind": "reset"` starts an episode), writes `{"objects": [...]}` lines.
     Objects {
@@ -33,6 +41,29 @@ enum Command {
         /// Include the HUD slots (score, time or oxygen, lives).
         #[arg(long)]
         hud: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Env steps per second with object extraction and the stage-1 modifications, beside the
+    /// bare emulator measured in the same run.
+    Env {
+        /// kangaroo or seaquest.
+        #[arg(long)]
+        game: String,
+        /// Agent steps to time (over all envs).
+        #[arg(long, default_value_t = 4000)]
+        steps: u64,
+        /// Worker processes (0: all envs in this process).
+        #[arg(long, default_value_t = 0)]
+        workers: usize,
+        /// Number of envs (default: 2 per worker, at least 1).
+        #[arg(long)]
+        envs: Option<usize>,
+        /// Print one JSON object on the last line.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -62,6 +93,27 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Bench { command: BenchCommand::Env { game, steps, workers, envs, json } } => {
+            let game = groundrl::objects::Game::from_name(&game)
+                .with_context(|| format!("unknown game '{game}'; games: kangaroo, seaquest"))?;
+            let backend = if workers == 0 {
+                groundrl::env::vector::Workers::InProcess
+            } else {
+                groundrl::env::vector::Workers::Processes { count: workers, exe: std::env::current_exe()? }
+            };
+            let envs = envs.unwrap_or((2 * workers).max(1));
+            let r = groundrl::env::bench::run(game, steps, envs, &backend)?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+            } else {
+                println!(
+                    "{}: {:.0} steps/s with extraction and modifications ({} envs, {} workers), bare emulator {:.0} steps/s, ratio {:.3}",
+                    r.game, r.steps_per_sec, r.envs, r.workers, r.raw_steps_per_sec, r.ratio
+                );
+            }
+            Ok(())
+        }
+        Command::EnvWorker => Ok(groundrl::env::vector::worker_main(std::io::stdin().lock(), std::io::stdout().lock())?),
         Command::Objects { game, hud } => {
             let game = groundrl::objects::Game::from_name(&game)
                 .with_context(|| format!("unknown game '{game}'; games: kangaroo, seaquest"))?;

@@ -7,7 +7,9 @@
 //! frames, apply all modifications, then emulate; if an early frame ends the game the remaining
 //! early frames are skipped and the final frame still runs; then one object detection.
 
+pub mod bench;
 pub mod modifications;
+pub mod vector;
 
 use serde::{Deserialize, Serialize};
 
@@ -120,7 +122,6 @@ pub struct AtariEnv {
     mods: Vec<Modification>,
     rng: SplitMix64,
     ram: [u8; 128],
-    writes: Vec<(usize, u8)>,
     episode_start: bool,
     episode_steps: u32,
     episode_goals: u32,
@@ -152,7 +153,6 @@ impl AtariEnv {
             mods,
             rng: SplitMix64::new(seed ^ 0x5EED_0F_A7A2),
             ram: [0; 128],
-            writes: Vec::new(),
             episode_start: true,
             episode_steps: 0,
             episode_goals: 0,
@@ -228,45 +228,46 @@ impl AtariEnv {
         Ok(out)
     }
 
-    /// HackAtari's step: modifications before every frame, then one detection.
+    /// HackAtari's step: modifications before every frame, then one detection. Without
+    /// RAM-dependent modifications all frames run in one call to the emulator.
     fn env_step(&mut self, action: usize) -> Result<(i32, bool)> {
         let n = self.spec.frameskip;
-        let mut reward = 0;
-        let mut i = 0;
-        while i < n {
-            self.modify()?;
-            reward += self.emu.act(action)?;
-            if i + 1 < n && self.emu.game_over()? {
-                i = n - 1; // skip to the final frame, which still runs
-            } else {
-                i += 1;
-            }
-        }
         let prev = self.ram;
-        self.ram = self.emu.ram()?;
+        let reward;
+        if self.mods.iter().any(Modification::needs_ram) {
+            let mut r = 0;
+            let mut i = 0;
+            while i < n {
+                let ram = self.emu.ram()?;
+                let writes = self.frame_writes(&ram);
+                let (fr, over) = self.emu.frame(action, &writes)?;
+                r += fr;
+                i = if i + 1 < n && over { n - 1 } else { i + 1 };
+            }
+            reward = r;
+            self.ram = self.emu.ram()?;
+        } else {
+            let first = self.frame_writes(&prev);
+            let later = self.frame_writes(&prev);
+            let (r, _, ram) = self.emu.frames(action, n, &first, &later)?;
+            reward = r;
+            self.ram = ram;
+        }
         self.detector.detect(&self.ram);
         Ok((reward, self.goal_reached(&prev)))
     }
 
-    fn modify(&mut self) -> Result<()> {
-        if self.mods.is_empty() {
-            self.episode_start = false;
-            return Ok(());
-        }
-        let ram = self.emu.ram()?;
-        let coin = self.episode_start && self.rng.coin();
-        self.writes.clear();
+    /// The writes of all modifications before one frame (the first frame of an episode also
+    /// places the kangaroo).
+    fn frame_writes(&mut self, ram: &[u8; 128]) -> Vec<(usize, u8)> {
+        let start = self.episode_start;
+        let coin = start && self.mods.iter().any(Modification::is_episode_start) && self.rng.coin();
+        let mut writes = Vec::new();
         for m in &self.mods {
-            m.writes(&ram, self.episode_start, coin, &mut self.writes);
+            m.writes(ram, start, coin, &mut writes);
         }
         self.episode_start = false;
-        for i in 0..self.writes.len() {
-            let (idx, v) = self.writes[i];
-            if ram[idx] != v {
-                self.emu.set_ram(idx, v)?;
-            }
-        }
-        Ok(())
+        writes
     }
 
     /// Goal detectors (reference/atari-objects.md §7): Kangaroo, the player's row becomes 0 (the
@@ -308,3 +309,4 @@ impl AtariEnv {
         &self.emu
     }
 }
+

@@ -95,6 +95,11 @@ impl Modification {
         )
     }
 
+    /// Whether the writes depend on the RAM of the frame (so it must be read before each frame).
+    pub fn needs_ram(&self) -> bool {
+        matches!(self, Modification::UnlimitedOxygen | Modification::DisableEnemies { missiles: true })
+    }
+
     /// The RAM writes before a frame, given the RAM now. `start` is true before the first frame
     /// of an episode; `coin` is a fair random bit for the randomised start.
     pub fn writes(&self, ram: &[u8; 128], start: bool, coin: bool, out: &mut Vec<(usize, u8)>) {

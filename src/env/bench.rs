@@ -1,0 +1,90 @@
+//! `groundrl bench env`: environment steps per second with object extraction and game
+//! modifications, beside the emulator alone (4 frames per step, no extraction, no
+//! modifications) measured in the same run, so the overhead is a ratio.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::vector::{VecEnv, Workers};
+use super::{EnvSpec, RewardMode};
+use crate::config::Config;
+use crate::emulator::{Emulator, EmulatorSettings};
+use crate::error::Result;
+use crate::objects::Game;
+use crate::rng::SplitMix64;
+
+/// The result of an env benchmark.
+#[derive(Debug, Clone, Serialize)]
+pub struct EnvBench {
+    /// The game.
+    pub game: String,
+    /// Agent steps timed (over all envs).
+    pub steps: u64,
+    /// Number of envs.
+    pub envs: usize,
+    /// Worker processes (0: in process).
+    pub workers: usize,
+    /// The modifications active while timing.
+    pub modifications: Vec<String>,
+    /// Agent steps per second with extraction and modifications.
+    pub steps_per_sec: f64,
+    /// Agent steps per second of the bare emulator in this process (4 frames per step).
+    pub raw_steps_per_sec: f64,
+    /// steps_per_sec / raw_steps_per_sec.
+    pub ratio: f64,
+}
+
+/// The stage-1 modifications of the thesis for a game (Section 5.1.3).
+pub fn stage1_modifications(game: Game) -> Vec<String> {
+    let names: &[&str] = match game {
+        Game::Kangaroo => &["disable_monkeys", "disable_coconut", "disable_thrown_coconut", "change_level_0", "randomize_kangaroo_position"],
+        Game::Seaquest => &["disable_enemies"],
+    };
+    names.iter().map(|s| s.to_string()).collect()
+}
+
+/// Times `steps` agent steps of `envs` envs (random actions) on `workers`, and the bare
+/// emulator for the same number of steps.
+pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers) -> Result<EnvBench> {
+    let config = Config::builtin(game.rom())?;
+    let modifications = stage1_modifications(game);
+    let spec = EnvSpec { modifications: modifications.clone(), reward: RewardMode::Shaped { goal: 1.0, points: 0.0 }, ..Default::default() };
+    let mut rng = SplitMix64::new(1);
+    let mut venv = VecEnv::new(game, &spec, &config.layout, &config.spec.objects, envs, 0, workers)?;
+    venv.reset()?;
+    let rounds = steps.div_ceil(envs as u64).max(1);
+    let t = Instant::now();
+    for _ in 0..rounds {
+        let actions: Vec<usize> = (0..envs).map(|_| (rng.next_u64() % 18) as usize).collect();
+        venv.step(&actions)?;
+    }
+    let timed = rounds * envs as u64;
+    let steps_per_sec = timed as f64 / t.elapsed().as_secs_f64();
+    drop(venv);
+
+    let mut emu = Emulator::new(game.rom(), &EmulatorSettings::default(), 0)?;
+    let t = Instant::now();
+    for _ in 0..timed {
+        let a = (rng.next_u64() % 18) as usize;
+        let (_, over, _) = emu.frames(a, 4, &[], &[])?;
+        if over {
+            emu.reset(None)?;
+        }
+    }
+    let raw_steps_per_sec = timed as f64 / t.elapsed().as_secs_f64();
+    let workers = match workers {
+        Workers::InProcess => 0,
+        Workers::Processes { count, .. } => *count,
+    };
+    Ok(EnvBench {
+        game: game.rom().into(),
+        steps: timed,
+        envs,
+        workers,
+        modifications,
+        steps_per_sec,
+        raw_steps_per_sec,
+        ratio: steps_per_sec / raw_steps_per_sec,
+    })
+}

@@ -1,0 +1,418 @@
+//! Vectorised environments with auto-reset (Section 5.1.2: N envs stepped together). The GIL
+//! serialises emulation inside one process, so the envs can run in K worker processes (the same
+//! binary started as `groundrl __env-worker`), talking a small binary protocol over pipes. A
+//! worker that dies is reported with its error output; the trainer never hangs on it.
+
+use std::io::{BufReader, BufWriter, Read, Write};
+use std::path::PathBuf;
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::sync::{Arc, Mutex};
+
+use serde::{Deserialize, Serialize};
+
+use super::{AtariEnv, EnvSpec};
+use crate::error::{Error, Result};
+use crate::layout::{CategorySpec, ObjectLayout};
+use crate::objects::{state_rows, Game};
+
+/// Statistics of a finished episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeStats {
+    /// Sum of rewards under the reward mode.
+    pub reward: f64,
+    /// Sum of the game's score differences.
+    pub game_return: f64,
+    /// Agent steps.
+    pub length: u32,
+    /// Goals reached.
+    pub goals: u32,
+}
+
+/// One env's result of a vector step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvOutput {
+    /// The object-centric state [E·4] after the step (after an auto-reset: the new episode's first).
+    pub state: Vec<f32>,
+    /// Reward of the step.
+    pub reward: f32,
+    /// The game ended in this step.
+    pub terminated: bool,
+    /// The episode was cut in this step.
+    pub truncated: bool,
+    /// Goals reached in this step.
+    pub goals: u32,
+    /// The finished episode's statistics, when the step ended it.
+    pub episode: Option<EpisodeStats>,
+}
+
+/// Where the envs run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Workers {
+    /// All envs in this process, stepped one after another.
+    InProcess,
+    /// The envs split over `count` worker processes running `exe __env-worker`.
+    Processes {
+        /// Number of worker processes.
+        count: usize,
+        /// The groundrl binary.
+        exe: PathBuf,
+    },
+}
+
+/// The settings a worker needs, sent as its first line.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct WorkerInit {
+    game: Game,
+    spec: EnvSpec,
+    objects: Vec<CategorySpec>,
+    seeds: Vec<u64>,
+}
+
+/// An env with its running episode statistics.
+struct Slot {
+    env: AtariEnv,
+    stats: EpisodeStats,
+}
+
+fn zero_stats() -> EpisodeStats {
+    EpisodeStats { reward: 0.0, game_return: 0.0, length: 0, goals: 0 }
+}
+
+struct Local {
+    slots: Vec<Slot>,
+    layout: ObjectLayout,
+}
+
+impl Local {
+    fn new(init: &WorkerInit) -> Result<Local> {
+        let layout = ObjectLayout::new(&init.objects).map_err(Error::Invalid)?;
+        let slots = init
+            .seeds
+            .iter()
+            .map(|&s| Ok(Slot { env: AtariEnv::new(init.game, &init.spec, s)?, stats: zero_stats() }))
+            .collect::<Result<_>>()?;
+        Ok(Local { slots, layout })
+    }
+
+    fn reset(&mut self) -> Result<Vec<Vec<f32>>> {
+        let layout = &self.layout;
+        self.slots
+            .iter_mut()
+            .map(|s| {
+                s.stats = zero_stats();
+                Ok(state_rows(s.env.reset()?, layout))
+            })
+            .collect()
+    }
+
+    fn step(&mut self, actions: &[usize]) -> Result<Vec<EnvOutput>> {
+        let layout = &self.layout;
+        self.slots
+            .iter_mut()
+            .zip(actions)
+            .map(|(s, &a)| {
+                let r = s.env.step(a)?;
+                s.stats.reward += r.reward;
+                s.stats.game_return += r.game_reward as f64;
+                s.stats.length += 1;
+                s.stats.goals += r.goals;
+                let done = r.terminated || r.truncated;
+                let episode = done.then(|| std::mem::replace(&mut s.stats, zero_stats()));
+                let state = if done { state_rows(s.env.reset()?, layout) } else { state_rows(s.env.objects(), layout) };
+                Ok(EnvOutput { state, reward: r.reward as f32, terminated: r.terminated, truncated: r.truncated, goals: r.goals, episode })
+            })
+            .collect()
+    }
+}
+
+struct Worker {
+    child: Child,
+    stdin: BufWriter<ChildStdin>,
+    stdout: BufReader<ChildStdout>,
+    stderr: Arc<Mutex<String>>,
+    envs: std::ops::Range<usize>,
+}
+
+enum Backend {
+    Local(Local),
+    Workers(Vec<Worker>),
+}
+
+/// N environments stepped together, with auto-reset.
+pub struct VecEnv {
+    backend: Backend,
+    n: usize,
+    rows: usize,
+}
+
+const OP_RESET: u8 = 1;
+const OP_STEP: u8 = 2;
+
+impl VecEnv {
+    /// `n` envs of `game`, env i seeded with `seed + i`.
+    pub fn new(game: Game, spec: &EnvSpec, layout: &ObjectLayout, objects: &[CategorySpec], n: usize, seed: u64, workers: &Workers) -> Result<VecEnv> {
+        if n == 0 {
+            return Err(Error::Invalid("a vector env needs at least one env".into()));
+        }
+        let rows = layout.num_rows();
+        let init = |range: std::ops::Range<usize>| WorkerInit {
+            game,
+            spec: spec.clone(),
+            objects: objects.to_vec(),
+            seeds: range.map(|i| seed + i as u64).collect(),
+        };
+        let backend = match workers {
+            Workers::InProcess => Backend::Local(Local::new(&init(0..n))?),
+            Workers::Processes { count, exe } => {
+                let k = (*count).clamp(1, n);
+                let mut ws = Vec::with_capacity(k);
+                for w in 0..k {
+                    let range = (w * n / k)..((w + 1) * n / k);
+                    ws.push(spawn(exe, &init(range.clone()), range)?);
+                }
+                Backend::Workers(ws)
+            }
+        };
+        Ok(VecEnv { backend, n, rows })
+    }
+
+    /// Number of envs.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether there is no env (never: at least one is required).
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Resets all envs; returns their states [n][E·4].
+    pub fn reset(&mut self) -> Result<Vec<Vec<f32>>> {
+        match &mut self.backend {
+            Backend::Local(l) => l.reset(),
+            Backend::Workers(ws) => {
+                for w in ws.iter_mut() {
+                    send(w, &[OP_RESET])?;
+                }
+                let mut out = Vec::with_capacity(self.n);
+                for w in ws.iter_mut() {
+                    for _ in w.envs.clone() {
+                        let state = read_state(w, self.rows)?;
+                        out.push(state);
+                    }
+                }
+                Ok(out)
+            }
+        }
+    }
+
+    /// Steps every env with its action; finished episodes are reset automatically.
+    pub fn step(&mut self, actions: &[usize]) -> Result<Vec<EnvOutput>> {
+        if actions.len() != self.n {
+            return Err(Error::Invalid(format!("{} actions for {} envs", actions.len(), self.n)));
+        }
+        if let Some(a) = actions.iter().find(|a| **a >= 18) {
+            return Err(Error::Invalid(format!("action {a} is not one of the 18 ALE actions")));
+        }
+        match &mut self.backend {
+            Backend::Local(l) => l.step(actions),
+            Backend::Workers(ws) => {
+                for w in ws.iter_mut() {
+                    let mut msg = vec![OP_STEP];
+                    msg.extend(actions[w.envs.clone()].iter().map(|a| *a as u8));
+                    send(w, &msg)?;
+                }
+                let mut out = Vec::with_capacity(self.n);
+                for w in ws.iter_mut() {
+                    for _ in w.envs.clone() {
+                        out.push(read_output(w, self.rows)?);
+                    }
+                }
+                Ok(out)
+            }
+        }
+    }
+}
+
+impl Drop for VecEnv {
+    fn drop(&mut self) {
+        if let Backend::Workers(ws) = &mut self.backend {
+            for w in ws.iter_mut() {
+                let _ = w.child.kill();
+                let _ = w.child.wait();
+            }
+        }
+    }
+}
+
+fn spawn(exe: &PathBuf, init: &WorkerInit, envs: std::ops::Range<usize>) -> Result<Worker> {
+    let mut child = Command::new(exe)
+        .arg("__env-worker")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| Error::Emulator(format!("cannot start the env worker {}: {e}", exe.display())))?;
+    let (Some(stdin), Some(stdout), Some(mut stderr)) = (child.stdin.take(), child.stdout.take(), child.stderr.take()) else {
+        return Err(Error::Emulator("env worker has no pipes".into()));
+    };
+    let log = Arc::new(Mutex::new(String::new()));
+    let sink = Arc::clone(&log);
+    std::thread::spawn(move || {
+        let mut buf = [0u8; 4096];
+        while let Ok(n) = stderr.read(&mut buf) {
+            if n == 0 {
+                break;
+            }
+            if let Ok(mut s) = sink.lock() {
+                s.push_str(&String::from_utf8_lossy(&buf[..n]));
+                let excess = s.len().saturating_sub(16_384);
+                if excess > 0 {
+                    s.drain(..excess);
+                }
+            }
+        }
+    });
+    let mut w = Worker { child, stdin: BufWriter::new(stdin), stdout: BufReader::new(stdout), stderr: log, envs };
+    let line = serde_json::to_string(init).map_err(|e| Error::Invalid(e.to_string()))?;
+    w.stdin.write_all(line.as_bytes()).and_then(|_| w.stdin.write_all(b"\n")).and_then(|_| w.stdin.flush()).map_err(|e| died(&mut w, &e.to_string()))?;
+    // The worker answers 0 once its envs are built, or an error.
+    read_status(&mut w)?;
+    Ok(w)
+}
+
+fn died(w: &mut Worker, what: &str) -> Error {
+    // Give the stderr reader a moment to collect the worker's last words.
+    let status = w.child.wait().ok();
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    let log = w.stderr.lock().map(|s| s.trim().to_string()).unwrap_or_default();
+    let status = status.map(|s| s.to_string()).unwrap_or_else(|| "unknown status".into());
+    Error::Emulator(format!("env worker for envs {}..{} failed ({what}; {status}){}", w.envs.start, w.envs.end, if log.is_empty() { String::new() } else { format!(":\n{log}") }))
+}
+
+fn send(w: &mut Worker, msg: &[u8]) -> Result<()> {
+    w.stdin.write_all(msg).and_then(|_| w.stdin.flush()).map_err(|e| died(w, &e.to_string()))
+}
+
+fn read_exact(w: &mut Worker, buf: &mut [u8]) -> Result<()> {
+    w.stdout.read_exact(buf).map_err(|e| died(w, &e.to_string()))
+}
+
+fn read_status(w: &mut Worker) -> Result<()> {
+    let mut b = [0u8; 1];
+    read_exact(w, &mut b)?;
+    if b[0] == 0 {
+        return Ok(());
+    }
+    let mut len = [0u8; 4];
+    read_exact(w, &mut len)?;
+    let mut msg = vec![0u8; u32::from_le_bytes(len) as usize];
+    read_exact(w, &mut msg)?;
+    Err(Error::Emulator(format!("env worker for envs {}..{}: {}", w.envs.start, w.envs.end, String::from_utf8_lossy(&msg))))
+}
+
+fn read_state(w: &mut Worker, rows: usize) -> Result<Vec<f32>> {
+    read_status(w)?;
+    let mut buf = vec![0u8; rows * 16];
+    read_exact(w, &mut buf)?;
+    Ok(buf.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+}
+
+fn read_output(w: &mut Worker, rows: usize) -> Result<EnvOutput> {
+    read_status(w)?;
+    let mut head = [0u8; 4 + 1 + 4 + 8 + 8 + 4 + 4];
+    read_exact(w, &mut head)?;
+    let reward = f32::from_le_bytes([head[0], head[1], head[2], head[3]]);
+    let flags = head[4];
+    let goals = u32::from_le_bytes([head[5], head[6], head[7], head[8]]);
+    let f64_at = |i: usize| f64::from_le_bytes(head[i..i + 8].try_into().unwrap_or([0; 8]));
+    let u32_at = |i: usize| u32::from_le_bytes(head[i..i + 4].try_into().unwrap_or([0; 4]));
+    let episode = (flags & 4 != 0).then(|| EpisodeStats { reward: f64_at(9), game_return: f64_at(17), length: u32_at(25), goals: u32_at(29) });
+    let mut buf = vec![0u8; rows * 16];
+    read_exact(w, &mut buf)?;
+    let state = buf.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    Ok(EnvOutput { state, reward, terminated: flags & 1 != 0, truncated: flags & 2 != 0, goals, episode })
+}
+
+/// The worker side: reads the init line, builds its envs, then serves reset/step requests on
+/// `input` until it closes. Errors are sent back as messages; only broken pipes end it.
+pub fn worker_main(input: impl Read, output: impl Write) -> Result<()> {
+    let mut input = BufReader::new(input);
+    let mut output = BufWriter::new(output);
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut input, &mut line).map_err(|e| Error::Invalid(format!("worker init: {e}")))?;
+    let io = |e: std::io::Error| Error::Invalid(format!("worker pipe: {e}"));
+    let fail = |out: &mut BufWriter<_>, e: &Error| -> std::io::Result<()> {
+        let msg = e.to_string();
+        out.write_all(&[1])?;
+        out.write_all(&(msg.len() as u32).to_le_bytes())?;
+        out.write_all(msg.as_bytes())?;
+        out.flush()
+    };
+    let init: WorkerInit = match serde_json::from_str(&line) {
+        Ok(i) => i,
+        Err(e) => {
+            fail(&mut output, &Error::Invalid(format!("bad init line: {e}"))).map_err(io)?;
+            return Ok(());
+        }
+    };
+    let mut local = match Local::new(&init) {
+        Ok(l) => l,
+        Err(e) => {
+            fail(&mut output, &e).map_err(io)?;
+            return Ok(());
+        }
+    };
+    output.write_all(&[0]).and_then(|_| output.flush()).map_err(io)?;
+    let n = init.seeds.len();
+    let mut op = [0u8; 1];
+    let mut actions = vec![0u8; n];
+    loop {
+        if input.read_exact(&mut op).is_err() {
+            return Ok(()); // the parent closed the pipe
+        }
+        match op[0] {
+            OP_RESET => match local.reset() {
+                Ok(states) => {
+                    for s in states {
+                        output.write_all(&[0]).map_err(io)?;
+                        for v in s {
+                            output.write_all(&v.to_le_bytes()).map_err(io)?;
+                        }
+                    }
+                }
+                Err(e) => fail(&mut output, &e).map_err(io)?,
+            },
+            OP_STEP => {
+                input.read_exact(&mut actions).map_err(io)?;
+                let acts: Vec<usize> = actions.iter().map(|a| *a as usize).collect();
+                match local.step(&acts) {
+                    Ok(outs) => {
+                        for o in outs {
+                            output.write_all(&[0]).map_err(io)?;
+                            output.write_all(&o.reward.to_le_bytes()).map_err(io)?;
+                            let flags = u8::from(o.terminated) | (u8::from(o.truncated) << 1) | (u8::from(o.episode.is_some()) << 2);
+                            output.write_all(&[flags]).map_err(io)?;
+                            output.write_all(&o.goals.to_le_bytes()).map_err(io)?;
+                            let e = o.episode.unwrap_or_else(zero_stats);
+                            output.write_all(&e.reward.to_le_bytes()).map_err(io)?;
+                            output.write_all(&e.game_return.to_le_bytes()).map_err(io)?;
+                            output.write_all(&e.length.to_le_bytes()).map_err(io)?;
+                            output.write_all(&e.goals.to_le_bytes()).map_err(io)?;
+                            for v in o.state {
+                                output.write_all(&v.to_le_bytes()).map_err(io)?;
+                            }
+                        }
+                    }
+                    Err(e) => {
+                        // One error answers for all envs of this worker.
+                        fail(&mut output, &e).map_err(io)?;
+                        return Err(e);
+                    }
+                }
+            }
+            other => return Err(Error::Invalid(format!("worker: unknown request {other}"))),
+        }
+        output.flush().map_err(io)?;
+    }
+}
