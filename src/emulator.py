@@ -52,21 +52,25 @@ def actions(ale):
     return list(ale.getLegalActionSet())
 
 
-def frames(ale, action, n, first_writes, writes):
+def frames(ale, action, n, first_writes, writes, screens):
     """HackAtari's step loop for modifications that need no RAM reading: before each of n
     frames write RAM (first_writes before the first), then emulate; an early frame that ends the
-    game skips to the final frame. Returns (reward, game_over, ram bytes)."""
+    game skips to the final frame. Returns (reward, game_over, ram bytes, screens), where screens
+    are the RGB bytes of the last two frames when asked for (else empty)."""
     reward = 0
     i = 0
+    shots = []
     while i < n:
         for idx, val in (first_writes if i == 0 else writes):
             ale.setRAM(idx, val)
         reward += ale.act(action)
+        if screens and i >= n - 2:
+            shots.append(ale.getScreenRGB().tobytes())
         if i + 1 < n and ale.game_over(with_truncation=False):
             i = n - 1
         else:
             i += 1
-    return int(reward), bool(ale.game_over(with_truncation=False)), ale.getRAM().tobytes()
+    return int(reward), bool(ale.game_over(with_truncation=False)), ale.getRAM().tobytes(), shots
 
 
 def frame(ale, action, writes):

@@ -76,6 +76,19 @@ fn glue(py: Python<'_>) -> Result<Bound<'_, PyModule>> {
     }
 }
 
+/// What [`Emulator::frames`] returns.
+#[derive(Debug, Clone)]
+pub struct Frames {
+    /// Summed reward.
+    pub reward: i32,
+    /// The game is over.
+    pub game_over: bool,
+    /// RAM after the last frame.
+    pub ram: [u8; 128],
+    /// RGB screens of the last two frames (oldest first), when asked for.
+    pub screens: Vec<Vec<u8>>,
+}
+
 /// One Arcade Learning Environment with a loaded ROM.
 pub struct Emulator {
     ale: Py<PyAny>,
@@ -152,17 +165,18 @@ impl Emulator {
 
     /// Emulates `n` frames with `action` (HackAtari's loop: `first_writes` before the first
     /// frame, `writes` before each later one; an early game over skips to the final frame) in
-    /// one call; returns (reward, game over, RAM after the last frame).
-    pub fn frames(&mut self, action: usize, n: u32, first_writes: &[(usize, u8)], writes: &[(usize, u8)]) -> Result<(i32, bool, [u8; 128])> {
+    /// one call; returns (reward, game over, RAM after the last frame, and with `screens` the
+    /// RGB screens of the last two frames, oldest first).
+    pub fn frames(&mut self, action: usize, n: u32, first_writes: &[(usize, u8)], writes: &[(usize, u8)], screens: bool) -> Result<Frames> {
         let a = self.actions.get(action).ok_or_else(|| Error::Invalid(format!("action {action} is not one of the 18 ALE actions")))?;
         Python::attach(|py| {
             let g = glue(py)?;
             let r = g
-                .call_method1("frames", (self.ale.bind(py), a.bind(py), n, first_writes.to_vec(), writes.to_vec()))
+                .call_method1("frames", (self.ale.bind(py), a.bind(py), n, first_writes.to_vec(), writes.to_vec(), screens))
                 .map_err(|e| py_err(py, "frames", e))?;
-            let (reward, over, ram): (i32, bool, Vec<u8>) = r.extract().map_err(|e| py_err(py, "frames", e))?;
+            let (reward, game_over, ram, screens): (i32, bool, Vec<u8>, Vec<Vec<u8>>) = r.extract().map_err(|e| py_err(py, "frames", e))?;
             let ram = ram.try_into().map_err(|_| Error::Emulator("getRAM did not return 128 bytes".into()))?;
-            Ok((reward, over, ram))
+            Ok(Frames { reward, game_over, ram, screens })
         })
     }
 

@@ -86,3 +86,12 @@ fn objects_command_reproduces_ocatari_on_the_fixtures() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("stdin line 1: `ram` has 2 entries, expected 128"));
 }
+
+#[test]
+fn bench_env_reports_json_with_both_speeds() {
+    let (ok, out, err) = groundrl(&["bench", "env", "--game", "seaquest", "--steps", "200", "--workers", "1", "--envs", "2", "--frames", "--json"]);
+    assert!(ok, "{err}");
+    let last: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert!(last["steps_per_sec"].as_f64().unwrap() > 0.0 && last["raw_steps_per_sec"].as_f64().unwrap() > 0.0, "{last}");
+    assert_eq!(last["frames"], true);
+}

@@ -61,6 +61,9 @@ enum BenchCommand {
         /// Number of envs (default: 2 per worker, at least 1).
         #[arg(long)]
         envs: Option<usize>,
+        /// Also produce the neural observation (84×84 grayscale, stack of 4).
+        #[arg(long)]
+        frames: bool,
         /// Print one JSON object on the last line.
         #[arg(long)]
         json: bool,
@@ -93,7 +96,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Bench { command: BenchCommand::Env { game, steps, workers, envs, json } } => {
+        Command::Bench { command: BenchCommand::Env { game, steps, workers, envs, frames, json } } => {
             let game = groundrl::objects::Game::from_name(&game)
                 .with_context(|| format!("unknown game '{game}'; games: kangaroo, seaquest"))?;
             let backend = if workers == 0 {
@@ -102,7 +105,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 groundrl::env::vector::Workers::Processes { count: workers, exe: std::env::current_exe()? }
             };
             let envs = envs.unwrap_or((2 * workers).max(1));
-            let r = groundrl::env::bench::run(game, steps, envs, &backend)?;
+            let r = groundrl::env::bench::run(game, steps, envs, &backend, frames)?;
             if json {
                 println!("{}", serde_json::to_string(&r)?);
             } else {

@@ -27,6 +27,8 @@ pub struct EnvBench {
     pub workers: usize,
     /// The modifications active while timing.
     pub modifications: Vec<String>,
+    /// Whether the neural observation (84×84×4 frames) was produced.
+    pub frames: bool,
     /// Agent steps per second with extraction and modifications.
     pub steps_per_sec: f64,
     /// Agent steps per second of the bare emulator in this process (4 frames per step).
@@ -44,12 +46,17 @@ pub fn stage1_modifications(game: Game) -> Vec<String> {
     names.iter().map(|s| s.to_string()).collect()
 }
 
-/// Times `steps` agent steps of `envs` envs (random actions) on `workers`, and the bare
-/// emulator for the same number of steps.
-pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers) -> Result<EnvBench> {
+/// Times `steps` agent steps of `envs` envs (random actions) on `workers` (with the neural
+/// observation when `frames`), and the bare emulator for the same number of steps.
+pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers, frames: bool) -> Result<EnvBench> {
     let config = Config::builtin(game.rom())?;
     let modifications = stage1_modifications(game);
-    let spec = EnvSpec { modifications: modifications.clone(), reward: RewardMode::Shaped { goal: 1.0, points: 0.0 }, ..Default::default() };
+    let spec = EnvSpec {
+        modifications: modifications.clone(),
+        reward: RewardMode::Shaped { goal: 1.0, points: 0.0 },
+        frames: frames.then(super::frames::FrameSpec::default),
+        ..Default::default()
+    };
     let mut rng = SplitMix64::new(1);
     let mut venv = VecEnv::new(game, &spec, &config.layout, &config.spec.objects, envs, 0, workers)?;
     venv.reset()?;
@@ -67,8 +74,7 @@ pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers) -> Result<Env
     let t = Instant::now();
     for _ in 0..timed {
         let a = (rng.next_u64() % 18) as usize;
-        let (_, over, _) = emu.frames(a, 4, &[], &[])?;
-        if over {
+        if emu.frames(a, 4, &[], &[], false)?.game_over {
             emu.reset(None)?;
         }
     }
@@ -83,6 +89,7 @@ pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers) -> Result<Env
         envs,
         workers,
         modifications,
+        frames,
         steps_per_sec,
         raw_steps_per_sec,
         ratio: steps_per_sec / raw_steps_per_sec,

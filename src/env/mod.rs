@@ -8,6 +8,7 @@
 //! early frames are skipped and the final frame still runs; then one object detection.
 
 pub mod bench;
+pub mod frames;
 pub mod modifications;
 pub mod vector;
 
@@ -63,6 +64,21 @@ pub struct EnvSpec {
     /// Include OCAtari's HUD slots in the object list.
     #[serde(default)]
     pub hud: bool,
+    /// The neural observation (None: no frames are produced, as in stage 1).
+    #[serde(default)]
+    pub frames: Option<frames::FrameSpec>,
+    /// BlendRL's NoopReset: 1 to `noop_max` random no-op steps after a reset (0: off; BlendRL 30).
+    #[serde(default)]
+    pub noop_max: u32,
+    /// BlendRL's FireReset: FIRE then UP after a reset.
+    #[serde(default)]
+    pub fire_reset: bool,
+    /// BlendRL's EpisodicLife: a lost life ends the episode for the learner, the game goes on.
+    #[serde(default)]
+    pub episodic_life: bool,
+    /// BlendRL's ClipReward: the game reward becomes its sign (reward mode `game` only).
+    #[serde(default)]
+    pub clip_reward: bool,
 }
 
 fn default_frameskip() -> u32 {
@@ -92,6 +108,11 @@ impl Default for EnvSpec {
             max_episode_steps: None,
             action_repeat: default_repeat(),
             hud: false,
+            frames: None,
+            noop_max: 0,
+            fire_reset: false,
+            episodic_life: false,
+            clip_reward: false,
         }
     }
 }
@@ -111,6 +132,8 @@ pub struct StepResult {
     pub goals: u32,
     /// Goals reached so far in the episode (the step info's goals counter).
     pub episode_goals: u32,
+    /// The game itself is over (with `episodic_life`, `terminated` also marks a lost life).
+    pub game_over: bool,
 }
 
 /// One real Atari environment.
@@ -127,6 +150,9 @@ pub struct AtariEnv {
     episode_goals: u32,
     seed: u64,
     seeded: bool,
+    stack: Option<frames::FrameStack>,
+    lives: i32,
+    game_over: bool,
 }
 
 impl std::fmt::Debug for AtariEnv {
@@ -158,6 +184,9 @@ impl AtariEnv {
             episode_goals: 0,
             seed,
             seeded: true,
+            stack: spec.frames.as_ref().map(frames::FrameStack::new),
+            lives: 0,
+            game_over: true,
         })
     }
 
@@ -169,8 +198,41 @@ impl AtariEnv {
     }
 
     /// Starts a new episode: resets the game (the first reset after construction keeps the
-    /// seeded state) and re-creates the object list.
+    /// seeded state) and re-creates the object list; then BlendRL's reset wrappers, when on:
+    /// with `episodic_life` after a lost life only a no-op step (the game goes on), random
+    /// no-ops, FIRE and UP.
     pub fn reset(&mut self) -> Result<&[Option<GameObject>]> {
+        if self.spec.episodic_life && !self.game_over {
+            self.env_step(0)?;
+        } else {
+            self.hard_reset()?;
+            if self.spec.noop_max > 0 {
+                let n = 1 + self.rng.next_u64() % u64::from(self.spec.noop_max);
+                for _ in 0..n {
+                    self.env_step(0)?;
+                    if self.emu.game_over()? {
+                        self.hard_reset()?;
+                    }
+                }
+            }
+        }
+        if self.spec.fire_reset {
+            for action in [1, 2] {
+                self.env_step(action)?;
+                if self.emu.game_over()? {
+                    self.hard_reset()?;
+                }
+            }
+        }
+        self.lives = self.emu.lives()?;
+        self.game_over = false;
+        self.episode_start = true;
+        self.episode_steps = 0;
+        self.episode_goals = 0;
+        Ok(self.detector.slots())
+    }
+
+    fn hard_reset(&mut self) -> Result<()> {
         if self.seeded {
             self.seeded = false;
         } else {
@@ -178,10 +240,11 @@ impl AtariEnv {
         }
         self.ram = self.emu.ram()?;
         self.detector.reset(&self.ram);
-        self.episode_start = true;
-        self.episode_steps = 0;
-        self.episode_goals = 0;
-        Ok(self.detector.slots())
+        if let Some(stack) = &mut self.stack {
+            let screen = self.emu.screen_rgb()?;
+            stack.reset(stack.observe(&screen, None));
+        }
+        Ok(())
     }
 
     /// Re-seeds the emulator and resets (gymnasium's `reset(seed=s)`).
@@ -194,12 +257,13 @@ impl AtariEnv {
 
     /// One agent step with ALE action `action` (held for `action_repeat` env steps).
     pub fn step(&mut self, action: usize) -> Result<StepResult> {
-        let mut out = StepResult { reward: 0.0, game_reward: 0, terminated: false, truncated: false, goals: 0, episode_goals: 0 };
+        let mut out = StepResult { reward: 0.0, game_reward: 0, terminated: false, truncated: false, goals: 0, episode_goals: 0, game_over: false };
         for _ in 0..self.spec.action_repeat {
             let (game_reward, goal) = self.env_step(action)?;
             out.game_reward += game_reward;
             out.goals += u32::from(goal);
             out.reward += match self.spec.reward {
+                RewardMode::Game if self.spec.clip_reward => f64::from(game_reward.signum()),
                 RewardMode::Game => game_reward as f64,
                 RewardMode::Shaped { goal: g, points } => {
                     if goal {
@@ -211,17 +275,27 @@ impl AtariEnv {
                     }
                 }
             };
-            out.terminated = self.emu.game_over()?;
+            out.game_over = self.emu.game_over()?;
+            out.terminated = out.game_over;
             out.truncated = self.emu.truncated()?;
+            if self.spec.episodic_life {
+                let lives = self.emu.lives()?;
+                if lives < self.lives && lives > 0 {
+                    out.terminated = true;
+                }
+                self.lives = lives;
+            }
             if out.terminated || out.truncated {
                 break;
             }
         }
+        self.game_over = out.game_over || out.truncated;
         self.episode_steps += 1;
         self.episode_goals += out.goals;
         if let Some(cap) = self.spec.max_episode_steps {
             if self.episode_steps >= cap && !out.terminated {
                 out.truncated = true;
+                self.game_over = true;
             }
         }
         out.episode_goals = self.episode_goals;
@@ -237,24 +311,39 @@ impl AtariEnv {
         if self.mods.iter().any(Modification::needs_ram) {
             let mut r = 0;
             let mut i = 0;
+            let mut shots = Vec::new();
             while i < n {
                 let ram = self.emu.ram()?;
                 let writes = self.frame_writes(&ram);
                 let (fr, over) = self.emu.frame(action, &writes)?;
                 r += fr;
+                if self.stack.is_some() && i + 2 >= n {
+                    shots.push(self.emu.screen_rgb()?);
+                }
                 i = if i + 1 < n && over { n - 1 } else { i + 1 };
             }
             reward = r;
             self.ram = self.emu.ram()?;
+            self.push_observation(&shots);
         } else {
             let first = self.frame_writes(&prev);
             let later = self.frame_writes(&prev);
-            let (r, _, ram) = self.emu.frames(action, n, &first, &later)?;
-            reward = r;
-            self.ram = ram;
+            let f = self.emu.frames(action, n, &first, &later, self.stack.is_some())?;
+            reward = f.reward;
+            self.ram = f.ram;
+            self.push_observation(&f.screens);
         }
         self.detector.detect(&self.ram);
         Ok((reward, self.goal_reached(&prev)))
+    }
+
+    /// Pushes the observation of a step's last two screens (oldest first) onto the stack.
+    fn push_observation(&mut self, screens: &[Vec<u8>]) {
+        if let (Some(stack), Some(last)) = (&mut self.stack, screens.last()) {
+            let before = if screens.len() > 1 { screens.first().map(Vec::as_slice) } else { None };
+            let obs = stack.observe(last, before);
+            stack.push(obs);
+        }
     }
 
     /// The writes of all modifications before one frame (the first frame of an episode also
@@ -292,6 +381,11 @@ impl AtariEnv {
     /// The current object slots (OCAtari's order).
     pub fn objects(&self) -> &[Option<GameObject>] {
         self.detector.slots()
+    }
+
+    /// The stacked neural observation [stack, size, size] (None when frames are off).
+    pub fn observation(&self) -> Option<Vec<u8>> {
+        self.stack.as_ref().map(frames::FrameStack::stacked)
     }
 
     /// The RAM after the last step.

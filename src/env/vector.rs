@@ -41,8 +41,11 @@ pub struct EnvOutput {
     pub truncated: bool,
     /// Goals reached in this step.
     pub goals: u32,
-    /// The finished episode's statistics, when the step ended it.
+    /// The finished episode's statistics, when the step ended the game (or cut it); with
+    /// episodic life, the lives of one game form one episode here.
     pub episode: Option<EpisodeStats>,
+    /// The stacked neural observation [stack, size, size], when frames are on.
+    pub frames: Option<Vec<u8>>,
 }
 
 /// Where the envs run.
@@ -94,13 +97,14 @@ impl Local {
         Ok(Local { slots, layout })
     }
 
-    fn reset(&mut self) -> Result<Vec<Vec<f32>>> {
+    fn reset(&mut self) -> Result<Vec<EnvOutput>> {
         let layout = &self.layout;
         self.slots
             .iter_mut()
             .map(|s| {
                 s.stats = zero_stats();
-                Ok(state_rows(s.env.reset()?, layout))
+                let state = state_rows(s.env.reset()?, layout);
+                Ok(EnvOutput { state, reward: 0.0, terminated: false, truncated: false, goals: 0, episode: None, frames: s.env.observation() })
             })
             .collect()
     }
@@ -117,9 +121,10 @@ impl Local {
                 s.stats.length += 1;
                 s.stats.goals += r.goals;
                 let done = r.terminated || r.truncated;
-                let episode = done.then(|| std::mem::replace(&mut s.stats, zero_stats()));
+                let finished = r.game_over || r.truncated;
+                let episode = finished.then(|| std::mem::replace(&mut s.stats, zero_stats()));
                 let state = if done { state_rows(s.env.reset()?, layout) } else { state_rows(s.env.objects(), layout) };
-                Ok(EnvOutput { state, reward: r.reward as f32, terminated: r.terminated, truncated: r.truncated, goals: r.goals, episode })
+                Ok(EnvOutput { state, reward: r.reward as f32, terminated: r.terminated, truncated: r.truncated, goals: r.goals, episode, frames: s.env.observation() })
             })
             .collect()
     }
@@ -143,6 +148,7 @@ pub struct VecEnv {
     backend: Backend,
     n: usize,
     rows: usize,
+    frame_len: usize,
 }
 
 const OP_RESET: u8 = 1;
@@ -173,7 +179,8 @@ impl VecEnv {
                 Backend::Workers(ws)
             }
         };
-        Ok(VecEnv { backend, n, rows })
+        let frame_len = spec.frames.as_ref().map_or(0, |f| f.stack * f.size * f.size);
+        Ok(VecEnv { backend, n, rows, frame_len })
     }
 
     /// Number of envs.
@@ -186,8 +193,8 @@ impl VecEnv {
         self.n == 0
     }
 
-    /// Resets all envs; returns their states [n][E·4].
-    pub fn reset(&mut self) -> Result<Vec<Vec<f32>>> {
+    /// Resets all envs; returns their first states (and frames).
+    pub fn reset(&mut self) -> Result<Vec<EnvOutput>> {
         match &mut self.backend {
             Backend::Local(l) => l.reset(),
             Backend::Workers(ws) => {
@@ -197,8 +204,7 @@ impl VecEnv {
                 let mut out = Vec::with_capacity(self.n);
                 for w in ws.iter_mut() {
                     for _ in w.envs.clone() {
-                        let state = read_state(w, self.rows)?;
-                        out.push(state);
+                        out.push(read_output(w, self.rows, self.frame_len)?);
                     }
                 }
                 Ok(out)
@@ -225,7 +231,7 @@ impl VecEnv {
                 let mut out = Vec::with_capacity(self.n);
                 for w in ws.iter_mut() {
                     for _ in w.envs.clone() {
-                        out.push(read_output(w, self.rows)?);
+                        out.push(read_output(w, self.rows, self.frame_len)?);
                     }
                 }
                 Ok(out)
@@ -311,14 +317,7 @@ fn read_status(w: &mut Worker) -> Result<()> {
     Err(Error::Emulator(format!("env worker for envs {}..{}: {}", w.envs.start, w.envs.end, String::from_utf8_lossy(&msg))))
 }
 
-fn read_state(w: &mut Worker, rows: usize) -> Result<Vec<f32>> {
-    read_status(w)?;
-    let mut buf = vec![0u8; rows * 16];
-    read_exact(w, &mut buf)?;
-    Ok(buf.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
-}
-
-fn read_output(w: &mut Worker, rows: usize) -> Result<EnvOutput> {
+fn read_output(w: &mut Worker, rows: usize, frame_len: usize) -> Result<EnvOutput> {
     read_status(w)?;
     let mut head = [0u8; 4 + 1 + 4 + 8 + 8 + 4 + 4];
     read_exact(w, &mut head)?;
@@ -331,7 +330,34 @@ fn read_output(w: &mut Worker, rows: usize) -> Result<EnvOutput> {
     let mut buf = vec![0u8; rows * 16];
     read_exact(w, &mut buf)?;
     let state = buf.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
-    Ok(EnvOutput { state, reward, terminated: flags & 1 != 0, truncated: flags & 2 != 0, goals, episode })
+    let frames = if flags & 8 != 0 {
+        let mut f = vec![0u8; frame_len];
+        read_exact(w, &mut f)?;
+        Some(f)
+    } else {
+        None
+    };
+    Ok(EnvOutput { state, reward, terminated: flags & 1 != 0, truncated: flags & 2 != 0, goals, episode, frames })
+}
+
+fn write_output(out: &mut impl Write, o: EnvOutput) -> std::io::Result<()> {
+    out.write_all(&[0])?;
+    out.write_all(&o.reward.to_le_bytes())?;
+    let flags = u8::from(o.terminated) | (u8::from(o.truncated) << 1) | (u8::from(o.episode.is_some()) << 2) | (u8::from(o.frames.is_some()) << 3);
+    out.write_all(&[flags])?;
+    out.write_all(&o.goals.to_le_bytes())?;
+    let e = o.episode.unwrap_or_else(zero_stats);
+    out.write_all(&e.reward.to_le_bytes())?;
+    out.write_all(&e.game_return.to_le_bytes())?;
+    out.write_all(&e.length.to_le_bytes())?;
+    out.write_all(&e.goals.to_le_bytes())?;
+    for v in o.state {
+        out.write_all(&v.to_le_bytes())?;
+    }
+    if let Some(f) = o.frames {
+        out.write_all(&f)?;
+    }
+    Ok(())
 }
 
 /// The worker side: reads the init line, builds its envs, then serves reset/step requests on
@@ -372,36 +398,18 @@ pub fn worker_main(input: impl Read, output: impl Write) -> Result<()> {
             return Ok(()); // the parent closed the pipe
         }
         match op[0] {
-            OP_RESET => match local.reset() {
-                Ok(states) => {
-                    for s in states {
-                        output.write_all(&[0]).map_err(io)?;
-                        for v in s {
-                            output.write_all(&v.to_le_bytes()).map_err(io)?;
-                        }
-                    }
-                }
-                Err(e) => fail(&mut output, &e).map_err(io)?,
-            },
-            OP_STEP => {
-                input.read_exact(&mut actions).map_err(io)?;
-                let acts: Vec<usize> = actions.iter().map(|a| *a as usize).collect();
-                match local.step(&acts) {
+            OP_RESET | OP_STEP => {
+                let result = if op[0] == OP_RESET {
+                    local.reset()
+                } else {
+                    input.read_exact(&mut actions).map_err(io)?;
+                    let acts: Vec<usize> = actions.iter().map(|a| *a as usize).collect();
+                    local.step(&acts)
+                };
+                match result {
                     Ok(outs) => {
                         for o in outs {
-                            output.write_all(&[0]).map_err(io)?;
-                            output.write_all(&o.reward.to_le_bytes()).map_err(io)?;
-                            let flags = u8::from(o.terminated) | (u8::from(o.truncated) << 1) | (u8::from(o.episode.is_some()) << 2);
-                            output.write_all(&[flags]).map_err(io)?;
-                            output.write_all(&o.goals.to_le_bytes()).map_err(io)?;
-                            let e = o.episode.unwrap_or_else(zero_stats);
-                            output.write_all(&e.reward.to_le_bytes()).map_err(io)?;
-                            output.write_all(&e.game_return.to_le_bytes()).map_err(io)?;
-                            output.write_all(&e.length.to_le_bytes()).map_err(io)?;
-                            output.write_all(&e.goals.to_le_bytes()).map_err(io)?;
-                            for v in o.state {
-                                output.write_all(&v.to_le_bytes()).map_err(io)?;
-                            }
+                            write_output(&mut output, o).map_err(io)?;
                         }
                     }
                     Err(e) => {
