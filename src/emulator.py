@@ -52,17 +52,35 @@ def actions(ale):
     return list(ale.getLegalActionSet())
 
 
+def _holds(ram, conds):
+    for idx, op, a, b in conds:
+        v = ram[idx]
+        if op == 0 and v != a:
+            return False
+        if op == 1 and v <= a:
+            return False
+        if op == 2 and not (a <= v % 8 <= b):
+            return False
+    return True
+
+
 def frames(ale, action, n, first_writes, writes, screens):
-    """HackAtari's step loop for modifications that need no RAM reading: before each of n
-    frames write RAM (first_writes before the first), then emulate; an early frame that ends the
-    game skips to the final frame. Returns (reward, game_over, ram bytes, screens), where screens
-    are the RGB bytes of the last two frames when asked for (else empty)."""
+    """HackAtari's step loop: before each of n frames make the RAM writes (first_writes before
+    the first), each (index, value, conditions) written only if its conditions hold on the RAM
+    before that frame; then emulate. An early frame that ends the game skips to the final frame.
+    Returns (reward, game_over, truncated, lives, ram bytes, screens), where screens are the RGB
+    bytes of the last two frames when asked for (else empty)."""
     reward = 0
     i = 0
     shots = []
+    read_first = any(w[2] for w in first_writes)
+    read_later = any(w[2] for w in writes)
     while i < n:
-        for idx, val in (first_writes if i == 0 else writes):
-            ale.setRAM(idx, val)
+        todo = first_writes if i == 0 else writes
+        ram = ale.getRAM().tobytes() if (read_first if i == 0 else read_later) else None
+        for idx, val, conds in todo:
+            if not conds or _holds(ram, conds):
+                ale.setRAM(idx, val)
         reward += ale.act(action)
         if screens and i >= n - 2:
             shots.append(ale.getScreenRGB().tobytes())
@@ -70,11 +88,4 @@ def frames(ale, action, n, first_writes, writes, screens):
             i = n - 1
         else:
             i += 1
-    return int(reward), bool(ale.game_over(with_truncation=False)), ale.getRAM().tobytes(), shots
-
-
-def frame(ale, action, writes):
-    """One frame after the RAM writes; returns (reward, game_over)."""
-    for idx, val in writes:
-        ale.setRAM(idx, val)
-    return int(ale.act(action)), bool(ale.game_over(with_truncation=False))
+    return int(reward), bool(ale.game_over(with_truncation=False)), bool(ale.game_truncated()), int(ale.lives()), ale.getRAM().tobytes(), shots

@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBytes, PyModule};
 
+use crate::env::modifications::Write;
 use crate::error::{Error, Result};
 use crate::provision;
 
@@ -76,6 +77,9 @@ fn glue(py: Python<'_>) -> Result<Bound<'_, PyModule>> {
     }
 }
 
+/// The glue's `frames` result: reward, game over, truncated, lives, RAM, screens.
+type FramesTuple = (i32, bool, bool, i32, Vec<u8>, Vec<Vec<u8>>);
+
 /// What [`Emulator::frames`] returns.
 #[derive(Debug, Clone)]
 pub struct Frames {
@@ -83,6 +87,10 @@ pub struct Frames {
     pub reward: i32,
     /// The game is over.
     pub game_over: bool,
+    /// ALE's frame cap cut the episode.
+    pub truncated: bool,
+    /// Lives left.
+    pub lives: i32,
     /// RAM after the last frame.
     pub ram: [u8; 128],
     /// RGB screens of the last two frames (oldest first), when asked for.
@@ -95,6 +103,8 @@ pub struct Emulator {
     actions: Vec<Py<PyAny>>,
     rom: String,
     settings: EmulatorSettings,
+    /// The last write lists and their Python form (they rarely change between steps).
+    writes_cache: Vec<(Vec<Write>, Py<PyAny>)>,
 }
 
 impl std::fmt::Debug for Emulator {
@@ -116,7 +126,7 @@ impl Emulator {
             let ale = g
                 .call_method1("make", (settings.repeat_action_probability, settings.max_frames))
                 .map_err(|e| py_err(py, "creating the ALE", e))?;
-            let mut emu = Emulator { ale: ale.unbind(), actions: Vec::new(), rom, settings: settings.clone() };
+            let mut emu = Emulator { ale: ale.unbind(), actions: Vec::new(), rom, settings: settings.clone(), writes_cache: Vec::new() };
             emu.load(py, seed)?;
             let actions: Vec<Py<PyAny>> = g.call_method1("actions", (emu.ale.bind(py),)).and_then(|a| a.extract()).map_err(|e| py_err(py, "reading the action set", e))?;
             if actions.len() != 18 {
@@ -163,31 +173,43 @@ impl Emulator {
         })
     }
 
-    /// Emulates `n` frames with `action` (HackAtari's loop: `first_writes` before the first
-    /// frame, `writes` before each later one; an early game over skips to the final frame) in
-    /// one call; returns (reward, game over, RAM after the last frame, and with `screens` the
-    /// RGB screens of the last two frames, oldest first).
-    pub fn frames(&mut self, action: usize, n: u32, first_writes: &[(usize, u8)], writes: &[(usize, u8)], screens: bool) -> Result<Frames> {
-        let a = self.actions.get(action).ok_or_else(|| Error::Invalid(format!("action {action} is not one of the 18 ALE actions")))?;
+    /// Emulates `n` frames with `action` in one call (HackAtari's loop: `first_writes` before
+    /// the first frame, `writes` before each later one, each write made only if its conditions
+    /// hold on the RAM before that frame; an early game over skips to the final frame). Returns
+    /// the reward, game over, the RAM after the last frame, and with `screens` the RGB screens
+    /// of the last two frames, oldest first.
+    pub fn frames(&mut self, action: usize, n: u32, first_writes: &[Write], writes: &[Write], screens: bool) -> Result<Frames> {
+
+        if action >= self.actions.len() {
+            return Err(Error::Invalid(format!("action {action} is not one of the 18 ALE actions")));
+        }
         Python::attach(|py| {
             let g = glue(py)?;
+            let a = self.actions[action].clone_ref(py);
+            let first = self.python_writes(py, first_writes)?;
+            let later = self.python_writes(py, writes)?;
             let r = g
-                .call_method1("frames", (self.ale.bind(py), a.bind(py), n, first_writes.to_vec(), writes.to_vec(), screens))
+                .call_method1("frames", (self.ale.bind(py), a.bind(py), n, first, later, screens))
                 .map_err(|e| py_err(py, "frames", e))?;
-            let (reward, game_over, ram, screens): (i32, bool, Vec<u8>, Vec<Vec<u8>>) = r.extract().map_err(|e| py_err(py, "frames", e))?;
+            let (reward, game_over, truncated, lives, ram, screens): FramesTuple = r.extract().map_err(|e| py_err(py, "frames", e))?;
             let ram = ram.try_into().map_err(|_| Error::Emulator("getRAM did not return 128 bytes".into()))?;
-            Ok(Frames { reward, game_over, ram, screens })
+            Ok(Frames { reward, game_over, truncated, lives, ram, screens })
         })
     }
 
-    /// Emulates one frame after the RAM writes; returns (reward, game over).
-    pub fn frame(&mut self, action: usize, writes: &[(usize, u8)]) -> Result<(i32, bool)> {
-        let a = self.actions.get(action).ok_or_else(|| Error::Invalid(format!("action {action} is not one of the 18 ALE actions")))?;
-        Python::attach(|py| {
-            let g = glue(py)?;
-            let r = g.call_method1("frame", (self.ale.bind(py), a.bind(py), writes.to_vec())).map_err(|e| py_err(py, "frame", e))?;
-            r.extract().map_err(|e| py_err(py, "frame", e))
-        })
+    /// The Python list of `writes`, built once per distinct list.
+    fn python_writes<'py>(&mut self, py: Python<'py>, writes: &[Write]) -> Result<Bound<'py, PyAny>> {
+        if let Some((_, obj)) = self.writes_cache.iter().find(|(w, _)| w.as_slice() == writes) {
+            return Ok(obj.bind(py).clone());
+        }
+        let encoded: Vec<(usize, u8, Vec<(usize, u8, u8, u8)>)> =
+            writes.iter().map(|w| (w.idx, w.val, w.when.iter().map(|c| c.encode()).collect())).collect();
+        let obj = encoded.into_pyobject(py).map_err(|e| py_err(py, "encoding RAM writes", e))?.into_any();
+        if self.writes_cache.len() >= 8 {
+            self.writes_cache.remove(0);
+        }
+        self.writes_cache.push((writes.to_vec(), obj.clone().unbind()));
+        Ok(obj)
     }
 
     /// Writes one RAM byte (game modifications).

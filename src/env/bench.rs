@@ -35,6 +35,10 @@ pub struct EnvBench {
     pub raw_steps_per_sec: f64,
     /// steps_per_sec / raw_steps_per_sec.
     pub ratio: f64,
+    /// With several workers: the same envs on one worker, measured in the same run.
+    pub one_worker_steps_per_sec: Option<f64>,
+    /// steps_per_sec / one_worker_steps_per_sec.
+    pub scaling: Option<f64>,
 }
 
 /// The stage-1 modifications of the thesis for a game (Section 5.1.3).
@@ -47,7 +51,9 @@ pub fn stage1_modifications(game: Game) -> Vec<String> {
 }
 
 /// Times `steps` agent steps of `envs` envs (random actions) on `workers` (with the neural
-/// observation when `frames`), and the bare emulator for the same number of steps.
+/// observation when `frames`), the bare emulator for the same number of steps, and, when there
+/// are several workers, the same envs on one worker. The measurements are interleaved in ten
+/// chunks (A, B, C, A, B, C, …) so that a noisy machine affects all of them alike.
 pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers, frames: bool) -> Result<EnvBench> {
     let config = Config::builtin(game.rom())?;
     let modifications = stage1_modifications(game);
@@ -60,25 +66,45 @@ pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers, frames: bool)
     let mut rng = SplitMix64::new(1);
     let mut venv = VecEnv::new(game, &spec, &config.layout, &config.spec.objects, envs, 0, workers)?;
     venv.reset()?;
-    let rounds = steps.div_ceil(envs as u64).max(1);
-    let t = Instant::now();
-    for _ in 0..rounds {
-        let actions: Vec<usize> = (0..envs).map(|_| (rng.next_u64() % 18) as usize).collect();
-        venv.step(&actions)?;
-    }
-    let timed = rounds * envs as u64;
-    let steps_per_sec = timed as f64 / t.elapsed().as_secs_f64();
-    drop(venv);
-
-    let mut emu = Emulator::new(game.rom(), &EmulatorSettings::default(), 0)?;
-    let t = Instant::now();
-    for _ in 0..timed {
-        let a = (rng.next_u64() % 18) as usize;
-        if emu.frames(a, 4, &[], &[], false)?.game_over {
-            emu.reset(None)?;
+    let mut single = match workers {
+        Workers::Processes { count, exe } if *count > 1 => {
+            let one = Workers::Processes { count: 1, exe: exe.clone() };
+            let mut v = VecEnv::new(game, &spec, &config.layout, &config.spec.objects, envs, 0, &one)?;
+            v.reset()?;
+            Some(v)
         }
+        _ => None,
+    };
+    let mut emu = Emulator::new(game.rom(), &EmulatorSettings::default(), 0)?;
+    let chunks = 10u64;
+    let rounds = steps.div_ceil(envs as u64 * chunks).max(1);
+    let timed = rounds * chunks * envs as u64;
+    let (mut t_env, mut t_single, mut t_raw) = (0f64, 0f64, 0f64);
+    let vector_rounds = |v: &mut VecEnv, rng: &mut SplitMix64| -> Result<f64> {
+        let t = Instant::now();
+        for _ in 0..rounds {
+            let actions: Vec<usize> = (0..envs).map(|_| (rng.next_u64() % 18) as usize).collect();
+            v.step(&actions)?;
+        }
+        Ok(t.elapsed().as_secs_f64())
+    };
+    for _ in 0..chunks {
+        t_env += vector_rounds(&mut venv, &mut rng)?;
+        if let Some(v) = single.as_mut() {
+            t_single += vector_rounds(v, &mut rng)?;
+        }
+        let t = Instant::now();
+        for _ in 0..rounds * envs as u64 {
+            let a = (rng.next_u64() % 18) as usize;
+            if emu.frames(a, 4, &[], &[], false)?.game_over {
+                emu.reset(None)?;
+            }
+        }
+        t_raw += t.elapsed().as_secs_f64();
     }
-    let raw_steps_per_sec = timed as f64 / t.elapsed().as_secs_f64();
+    let steps_per_sec = timed as f64 / t_env;
+    let raw_steps_per_sec = timed as f64 / t_raw;
+    let one_worker_steps_per_sec = single.is_some().then(|| timed as f64 / t_single);
     let workers = match workers {
         Workers::InProcess => 0,
         Workers::Processes { count, .. } => *count,
@@ -93,5 +119,7 @@ pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers, frames: bool)
         steps_per_sec,
         raw_steps_per_sec,
         ratio: steps_per_sec / raw_steps_per_sec,
+        one_worker_steps_per_sec,
+        scaling: one_worker_steps_per_sec.map(|one| steps_per_sec / one),
     })
 }

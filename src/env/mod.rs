@@ -136,6 +136,15 @@ pub struct StepResult {
     pub game_over: bool,
 }
 
+/// What one env step (frameskip frames and a detection) gives.
+struct EnvStep {
+    reward: i32,
+    goal: bool,
+    game_over: bool,
+    truncated: bool,
+    lives: i32,
+}
+
 /// One real Atari environment.
 pub struct AtariEnv {
     game: Game,
@@ -177,7 +186,7 @@ impl AtariEnv {
             emu,
             detector: game.detector(spec.hud),
             mods,
-            rng: SplitMix64::new(seed ^ 0x5EED_0F_A7A2),
+            rng: SplitMix64::new(seed ^ 0x005E_ED0F_A7A2),
             ram: [0; 128],
             episode_start: true,
             episode_steps: 0,
@@ -209,8 +218,7 @@ impl AtariEnv {
             if self.spec.noop_max > 0 {
                 let n = 1 + self.rng.next_u64() % u64::from(self.spec.noop_max);
                 for _ in 0..n {
-                    self.env_step(0)?;
-                    if self.emu.game_over()? {
+                    if self.env_step(0)?.game_over {
                         self.hard_reset()?;
                     }
                 }
@@ -218,8 +226,7 @@ impl AtariEnv {
         }
         if self.spec.fire_reset {
             for action in [1, 2] {
-                self.env_step(action)?;
-                if self.emu.game_over()? {
+                if self.env_step(action)?.game_over {
                     self.hard_reset()?;
                 }
             }
@@ -259,7 +266,8 @@ impl AtariEnv {
     pub fn step(&mut self, action: usize) -> Result<StepResult> {
         let mut out = StepResult { reward: 0.0, game_reward: 0, terminated: false, truncated: false, goals: 0, episode_goals: 0, game_over: false };
         for _ in 0..self.spec.action_repeat {
-            let (game_reward, goal) = self.env_step(action)?;
+            let step = self.env_step(action)?;
+            let (game_reward, goal) = (step.reward, step.goal);
             out.game_reward += game_reward;
             out.goals += u32::from(goal);
             out.reward += match self.spec.reward {
@@ -275,15 +283,14 @@ impl AtariEnv {
                     }
                 }
             };
-            out.game_over = self.emu.game_over()?;
+            out.game_over = step.game_over;
             out.terminated = out.game_over;
-            out.truncated = self.emu.truncated()?;
+            out.truncated = step.truncated;
             if self.spec.episodic_life {
-                let lives = self.emu.lives()?;
-                if lives < self.lives && lives > 0 {
+                if step.lives < self.lives && step.lives > 0 {
                     out.terminated = true;
                 }
-                self.lives = lives;
+                self.lives = step.lives;
             }
             if out.terminated || out.truncated {
                 break;
@@ -302,39 +309,17 @@ impl AtariEnv {
         Ok(out)
     }
 
-    /// HackAtari's step: modifications before every frame, then one detection. Without
-    /// RAM-dependent modifications all frames run in one call to the emulator.
-    fn env_step(&mut self, action: usize) -> Result<(i32, bool)> {
-        let n = self.spec.frameskip;
+    /// HackAtari's step: modifications before every frame, then one detection; all frames of
+    /// the step run in one call to the emulator.
+    fn env_step(&mut self, action: usize) -> Result<EnvStep> {
         let prev = self.ram;
-        let reward;
-        if self.mods.iter().any(Modification::needs_ram) {
-            let mut r = 0;
-            let mut i = 0;
-            let mut shots = Vec::new();
-            while i < n {
-                let ram = self.emu.ram()?;
-                let writes = self.frame_writes(&ram);
-                let (fr, over) = self.emu.frame(action, &writes)?;
-                r += fr;
-                if self.stack.is_some() && i + 2 >= n {
-                    shots.push(self.emu.screen_rgb()?);
-                }
-                i = if i + 1 < n && over { n - 1 } else { i + 1 };
-            }
-            reward = r;
-            self.ram = self.emu.ram()?;
-            self.push_observation(&shots);
-        } else {
-            let first = self.frame_writes(&prev);
-            let later = self.frame_writes(&prev);
-            let f = self.emu.frames(action, n, &first, &later, self.stack.is_some())?;
-            reward = f.reward;
-            self.ram = f.ram;
-            self.push_observation(&f.screens);
-        }
+        let first = self.frame_writes();
+        let later = self.frame_writes();
+        let f = self.emu.frames(action, self.spec.frameskip, &first, &later, self.stack.is_some())?;
+        self.ram = f.ram;
+        self.push_observation(&f.screens);
         self.detector.detect(&self.ram);
-        Ok((reward, self.goal_reached(&prev)))
+        Ok(EnvStep { reward: f.reward, goal: self.goal_reached(&prev), game_over: f.game_over, truncated: f.truncated, lives: f.lives })
     }
 
     /// Pushes the observation of a step's last two screens (oldest first) onto the stack.
@@ -348,12 +333,12 @@ impl AtariEnv {
 
     /// The writes of all modifications before one frame (the first frame of an episode also
     /// places the kangaroo).
-    fn frame_writes(&mut self, ram: &[u8; 128]) -> Vec<(usize, u8)> {
+    fn frame_writes(&mut self) -> Vec<modifications::Write> {
         let start = self.episode_start;
         let coin = start && self.mods.iter().any(Modification::is_episode_start) && self.rng.coin();
         let mut writes = Vec::new();
         for m in &self.mods {
-            m.writes(ram, start, coin, &mut writes);
+            m.writes(start, coin, &mut writes);
         }
         self.episode_start = false;
         writes

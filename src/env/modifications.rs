@@ -95,54 +95,88 @@ impl Modification {
         )
     }
 
-    /// Whether the writes depend on the RAM of the frame (so it must be read before each frame).
-    pub fn needs_ram(&self) -> bool {
-        matches!(self, Modification::UnlimitedOxygen | Modification::DisableEnemies { missiles: true })
-    }
-
-    /// The RAM writes before a frame, given the RAM now. `start` is true before the first frame
-    /// of an episode; `coin` is a fair random bit for the randomised start.
-    pub fn writes(&self, ram: &[u8; 128], start: bool, coin: bool, out: &mut Vec<(usize, u8)>) {
+    /// The RAM writes before a frame. `start` is true before the first frame of an episode;
+    /// `coin` is a fair random bit for the randomised start. Writes that depend on the RAM carry
+    /// their conditions, which the emulator evaluates on the RAM before that frame.
+    pub fn writes(&self, start: bool, coin: bool, out: &mut Vec<Write>) {
         const FLOOR1: [(usize, u8); 3] = [(17, 65), (16, 12), (33, 255)];
         const FLOOR2: [(usize, u8); 3] = [(17, 100), (16, 6), (33, 255)];
+        let mut put = |idx: usize, val: u8| out.push(Write { idx, val, when: Vec::new() });
         match *self {
-            Modification::DisableMonkeys => out.extend((8..=11).map(|i| (i, 127))),
-            Modification::DisableCoconut => out.extend([(33, 255), (35, 255)]),
+            Modification::DisableMonkeys => (8..=11).for_each(|i| put(i, 127)),
+            Modification::DisableCoconut => [(33, 255), (35, 255)].into_iter().for_each(|(i, v)| put(i, v)),
             Modification::DisableThrownCoconut { all: true } => {
-                out.extend((25..=30).map(|i| (i, 255)));
-                out.extend([(31, 0), (32, 0)]);
+                (25..=30).for_each(|i| put(i, 255));
+                put(31, 0);
+                put(32, 0);
             }
-            Modification::DisableThrownCoconut { all: false } => out.extend([(25, 255), (28, 255), (31, 0)]),
-            Modification::UnlimitedTime => out.push((59, 32)),
-            Modification::ChangeLevel(l) => out.push((36, l)),
-            Modification::SetKangarooPositionFloor1 if start => out.extend(FLOOR1),
-            Modification::SetKangarooPositionFloor2 if start => out.extend(FLOOR2),
-            Modification::RandomizeKangarooPosition if start => out.extend(if coin { FLOOR2 } else { FLOOR1 }),
+            Modification::DisableThrownCoconut { all: false } => [(25, 255), (28, 255), (31, 0)].into_iter().for_each(|(i, v)| put(i, v)),
+            Modification::UnlimitedTime => put(59, 32),
+            Modification::ChangeLevel(l) => put(36, l),
+            Modification::SetKangarooPositionFloor1 if start => FLOOR1.into_iter().for_each(|(i, v)| put(i, v)),
+            Modification::SetKangarooPositionFloor2 if start => FLOOR2.into_iter().for_each(|(i, v)| put(i, v)),
+            Modification::RandomizeKangarooPosition if start => (if coin { FLOOR2 } else { FLOOR1 }).into_iter().for_each(|(i, v)| put(i, v)),
             Modification::SetKangarooPositionFloor1
             | Modification::SetKangarooPositionFloor2
             | Modification::RandomizeKangarooPosition => {}
             Modification::DisableEnemies { missiles } => {
-                out.extend((36..=39).map(|i| (i, 0)));
-                out.push((60, 0));
+                (36..=39).for_each(|i| put(i, 0));
+                put(60, 0);
                 if missiles {
                     // A submarine lane's shared byte is its torpedo (a shark lane's is its diver).
                     for k in 0..4 {
-                        if matches!(ram[89 + k] % 8, 4..=6) {
-                            out.push((71 + k, 0));
-                        }
+                        out.push(Write { idx: 71 + k, val: 0, when: vec![Cond::Mod8In(89 + k, 4, 6)] });
                     }
                 }
             }
             Modification::UnlimitedOxygen => {
-                if ram[97] > 13 {
-                    out.push((102, 63));
-                }
-                if ram[97] == 13 && ram[70] == 76 && ram[26] == 80 {
-                    out.push((59, 3));
-                }
+                out.push(Write { idx: 102, val: 63, when: vec![Cond::Gt(97, 13)] });
+                out.push(Write { idx: 59, val: 3, when: vec![Cond::Eq(97, 13), Cond::Eq(70, 76), Cond::Eq(26, 80)] });
             }
         }
     }
+}
+
+/// A condition on one RAM byte, evaluated before a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cond {
+    /// ram[i] == v.
+    Eq(usize, u8),
+    /// ram[i] > v.
+    Gt(usize, u8),
+    /// lo <= ram[i] mod 8 <= hi.
+    Mod8In(usize, u8, u8),
+}
+
+impl Cond {
+    /// Whether the condition holds on `ram`.
+    pub fn holds(&self, ram: &[u8; 128]) -> bool {
+        match *self {
+            Cond::Eq(i, v) => ram[i] == v,
+            Cond::Gt(i, v) => ram[i] > v,
+            Cond::Mod8In(i, lo, hi) => (lo..=hi).contains(&(ram[i] % 8)),
+        }
+    }
+
+    /// The (index, op, a, b) form the emulator glue reads: op 0 is ==, 1 is >, 2 is mod 8 in [a, b].
+    pub fn encode(&self) -> (usize, u8, u8, u8) {
+        match *self {
+            Cond::Eq(i, v) => (i, 0, v, 0),
+            Cond::Gt(i, v) => (i, 1, v, 0),
+            Cond::Mod8In(i, lo, hi) => (i, 2, lo, hi),
+        }
+    }
+}
+
+/// One RAM write, made only when all its conditions hold.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Write {
+    /// RAM index.
+    pub idx: usize,
+    /// Value.
+    pub val: u8,
+    /// Conditions on the RAM before the frame (all must hold).
+    pub when: Vec<Cond>,
 }
 
 /// Parses a list of names for a game, rejecting unknown and duplicate ones.
@@ -171,22 +205,21 @@ mod tests {
 
     #[test]
     fn writes_follow_hackatari() {
+        let plain = |m: Modification, start: bool, coin: bool| {
+            let mut w = Vec::new();
+            m.writes(start, coin, &mut w);
+            w.into_iter().map(|w| (w.idx, w.val, w.when.len())).collect::<Vec<_>>()
+        };
+        assert_eq!(plain(Modification::DisableMonkeys, false, false), vec![(8, 127, 0), (9, 127, 0), (10, 127, 0), (11, 127, 0)]);
+        assert!(plain(Modification::RandomizeKangarooPosition, false, true).is_empty(), "the start position is set only at an episode start");
+        assert_eq!(plain(Modification::RandomizeKangarooPosition, true, true), vec![(17, 100, 0), (16, 6, 0), (33, 255, 0)]);
         let mut ram = [0u8; 128];
-        let mut w = Vec::new();
-        Modification::DisableMonkeys.writes(&ram, false, false, &mut w);
-        assert_eq!(w, vec![(8, 127), (9, 127), (10, 127), (11, 127)]);
-        w.clear();
-        Modification::RandomizeKangarooPosition.writes(&ram, false, true, &mut w);
-        assert!(w.is_empty(), "the start position is set only at an episode start");
-        Modification::RandomizeKangarooPosition.writes(&ram, true, true, &mut w);
-        assert_eq!(w, vec![(17, 100), (16, 6), (33, 255)]);
-        w.clear();
         ram[97] = 50;
         ram[89 + 2] = 5; // lane 2 is a submarine lane
-        Modification::UnlimitedOxygen.writes(&ram, false, false, &mut w);
-        assert_eq!(w, vec![(102, 63)]);
-        w.clear();
-        Modification::DisableEnemies { missiles: true }.writes(&ram, false, false, &mut w);
-        assert_eq!(w, vec![(36, 0), (37, 0), (38, 0), (39, 0), (60, 0), (73, 0)]);
+        let mut w = Vec::new();
+        Modification::UnlimitedOxygen.writes(false, false, &mut w);
+        Modification::DisableEnemies { missiles: true }.writes(false, false, &mut w);
+        let active: Vec<(usize, u8)> = w.iter().filter(|w| w.when.iter().all(|c| c.holds(&ram))).map(|w| (w.idx, w.val)).collect();
+        assert_eq!(active, vec![(102, 63), (36, 0), (37, 0), (38, 0), (39, 0), (60, 0), (73, 0)]);
     }
 }
