@@ -77,6 +77,9 @@ fn glue(py: Python<'_>) -> Result<Bound<'_, PyModule>> {
     }
 }
 
+/// A RAM write as the glue reads it: index, value, conditions (index, op, a, b).
+type EncodedWrite = (usize, u8, Vec<(usize, u8, u8, u8)>);
+
 /// The glue's `frames` result: reward, game over, truncated, lives, RAM, screens.
 type FramesTuple = (i32, bool, bool, i32, Vec<u8>, Vec<Vec<u8>>);
 
@@ -202,7 +205,7 @@ impl Emulator {
         if let Some((_, obj)) = self.writes_cache.iter().find(|(w, _)| w.as_slice() == writes) {
             return Ok(obj.bind(py).clone());
         }
-        let encoded: Vec<(usize, u8, Vec<(usize, u8, u8, u8)>)> =
+        let encoded: Vec<EncodedWrite> =
             writes.iter().map(|w| (w.idx, w.val, w.when.iter().map(|c| c.encode()).collect())).collect();
         let obj = encoded.into_pyobject(py).map_err(|e| py_err(py, "encoding RAM writes", e))?.into_any();
         if self.writes_cache.len() >= 8 {

@@ -82,3 +82,37 @@ fn fixtures_cover_the_behaviours_that_matter() {
     assert!(seen("seaquest_random_long", &|l| l["objects"].as_array().unwrap().iter().any(|o| o[0] == "Submarine")));
     assert!(seen("seaquest_random_long", &|l| l["objects"].as_array().unwrap().iter().any(|o| o[0] == "EnemyMissile")));
 }
+
+#[test]
+fn state_rows_follow_the_game_layout() {
+    use groundrl::config::Config;
+    use groundrl::objects::state_rows;
+    let row = |s: &[f32], r: usize| s[r * 4..r * 4 + 4].to_vec();
+    // Kangaroo, first detection of random_s0: the player at (23, 148, 8, 24) facing E.
+    let config = Config::builtin("kangaroo").unwrap();
+    let k = lines(&fixtures().into_iter().find(|p| p.to_string_lossy().contains("kangaroo_random_s0")).unwrap());
+    let mut det = Game::Kangaroo.detector(false);
+    det.reset(&ram(&k[1]));
+    let s = state_rows(det.slots(), &config.layout);
+    assert_eq!(s.len(), 40 * 4);
+    assert_eq!(row(&s, 0), vec![1.0, 27.0, 160.0, 4.0]);
+    // Level-0 ladders in rows 14–16 (centres of 8×35 boxes), none in 17–19; platforms from row 20.
+    assert_eq!(row(&s, 14), vec![1.0, 136.0, 149.5, 0.0]);
+    assert_eq!(row(&s, 15), vec![1.0, 24.0, 102.5, 0.0]);
+    assert_eq!(row(&s, 17), vec![0.0; 4]);
+    assert_eq!(row(&s, 20), vec![1.0, 80.0, 174.0, 0.0]);
+    // Seaquest: the oxygen bar carries its value as the fourth feature.
+    let config = Config::builtin("seaquest").unwrap();
+    let sq = lines(&fixtures().into_iter().find(|p| p.to_string_lossy().contains("seaquest_random_s0")).unwrap());
+    let mut det = Game::Seaquest.detector(false);
+    for (i, l) in sq.iter().enumerate().skip(1) {
+        if i == 1 { det.reset(&ram(l)) } else { det.detect(&ram(l)) }
+        if det.slots()[35].is_some() {
+            break;
+        }
+    }
+    let s = state_rows(det.slots(), &config.layout);
+    let oxygen = config.layout.category("oxygen_bar").unwrap().offset;
+    let bar = det.slots()[35].as_ref().expect("the oxygen bar appears");
+    assert_eq!(row(&s, oxygen), vec![1.0, bar.x as f32 + bar.w as f32 / 2.0, 172.5, bar.value.unwrap() as f32]);
+}
