@@ -64,11 +64,12 @@ fn glue(py: Python<'_>) -> Result<Bound<'_, PyModule>> {
             Ok(m.unbind())
         };
         load().map_err(|e| {
-            format!(
-                "ale-py could not be loaded from {} ({e}); remove that folder to re-provision it, or point GROUNDRL_VENV at an environment with {}",
-                env.root.display(),
-                provision::PINS.join(" ")
-            )
+            let fix = if std::env::var_os("GROUNDRL_VENV").is_some() {
+                format!("install them there with `{}/bin/pip install {}`, or unset GROUNDRL_VENV", env.root.display(), provision::PINS.join(" "))
+            } else {
+                format!("remove {} so that groundrl provisions it again", env.root.display())
+            };
+            format!("ale-py could not be loaded from {} ({e}); {fix}", env.root.display())
         })
     });
     match module {

@@ -95,3 +95,24 @@ fn bench_env_reports_json_with_both_speeds() {
     assert!(last["steps_per_sec"].as_f64().unwrap() > 0.0 && last["raw_steps_per_sec"].as_f64().unwrap() > 0.0, "{last}");
     assert_eq!(last["frames"], true);
 }
+
+#[test]
+fn a_broken_python_side_says_what_to_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |venv: &std::path::Path| {
+        let out = Command::new(env!("CARGO_BIN_EXE_groundrl"))
+            .args(["bench", "env", "--game", "kangaroo", "--steps", "10"])
+            .env("GROUNDRL_VENV", venv)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let err = run(&dir.path().join("missing"));
+    assert!(err.contains("is not a Python 3.") && err.contains("pip install ale-py==0.12.1"), "{err}");
+    // An environment without ale-py.
+    let site = dir.path().join(format!("lib/python{}/site-packages", groundrl::provision::PYTHON_VERSION));
+    std::fs::create_dir_all(&site).unwrap();
+    let err = run(dir.path());
+    assert!(err.contains("No module named 'ale_py'") && err.contains("bin/pip install ale-py==0.12.1"), "{err}");
+}
