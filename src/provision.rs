@@ -102,8 +102,9 @@ fn cached_venv() -> Result<PythonEnv> {
 }
 
 fn run(cmd: &mut Command, what: &str) -> Result<()> {
-    // Children write to our stderr so the user sees pip's progress.
-    let status = cmd.stdout(std::process::Stdio::inherit()).stderr(std::process::Stdio::inherit()).status();
+    // Children write to our stderr so the user sees pip's progress; never to our stdout, which
+    // may be a protocol pipe (env workers) or program output (`groundrl objects`).
+    let status = cmd.stdout(std::io::stderr()).stderr(std::process::Stdio::inherit()).status();
     match status {
         Ok(s) if s.success() => Ok(()),
         Ok(s) => Err(Error::Python(format!("{what} (exit status {s})"))),

@@ -118,7 +118,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::EnvWorker => Ok(groundrl::env::vector::worker_main(std::io::stdin().lock(), std::io::stdout().lock())?),
+        Command::EnvWorker => {
+            let out = groundrl::env::vector::protocol_stdout()?;
+            Ok(groundrl::env::vector::worker_main(std::io::stdin().lock(), out)?)
+        }
         Command::Objects { game, hud } => {
             let game = groundrl::objects::Game::from_name(&game)
                 .with_context(|| format!("unknown game '{game}'; games: kangaroo, seaquest"))?;

@@ -170,6 +170,8 @@ impl VecEnv {
         let backend = match workers {
             Workers::InProcess => Backend::Local(Local::new(&init(0..n))?),
             Workers::Processes { count, exe } => {
+                // Provision the Python side here, once, before the workers need it.
+                crate::provision::ensure()?;
                 let k = (*count).clamp(1, n);
                 let mut ws = Vec::with_capacity(k);
                 for w in 0..k {
@@ -307,12 +309,18 @@ fn read_exact(w: &mut Worker, buf: &mut [u8]) -> Result<()> {
 fn read_status(w: &mut Worker) -> Result<()> {
     let mut b = [0u8; 1];
     read_exact(w, &mut b)?;
-    if b[0] == 0 {
-        return Ok(());
+    match b[0] {
+        0 => return Ok(()),
+        1 => {}
+        other => return Err(died(w, &format!("the worker's answer is corrupted (status byte {other})"))),
     }
     let mut len = [0u8; 4];
     read_exact(w, &mut len)?;
-    let mut msg = vec![0u8; u32::from_le_bytes(len) as usize];
+    let len = u32::from_le_bytes(len) as usize;
+    if len > 1 << 20 {
+        return Err(died(w, "the worker's answer is corrupted (error message too long)"));
+    }
+    let mut msg = vec![0u8; len];
     read_exact(w, &mut msg)?;
     Err(Error::Emulator(format!("env worker for envs {}..{}: {}", w.envs.start, w.envs.end, String::from_utf8_lossy(&msg))))
 }
@@ -358,6 +366,23 @@ fn write_output(out: &mut impl Write, o: EnvOutput) -> std::io::Result<()> {
         out.write_all(&f)?;
     }
     Ok(())
+}
+
+/// The protocol channel of a worker: the process's standard output, moved to a new descriptor,
+/// with standard output itself pointed at standard error, so that anything a library prints
+/// (the ALE's banner, pip) can never corrupt the protocol.
+#[cfg(unix)]
+pub fn protocol_stdout() -> Result<std::fs::File> {
+    use std::os::fd::FromRawFd;
+    // SAFETY: plain descriptor calls on this process's own standard streams; the new descriptor
+    // from dup is owned by the returned File alone.
+    unsafe {
+        let fd = libc::dup(1);
+        if fd < 0 || libc::dup2(2, 1) < 0 {
+            return Err(Error::Invalid(format!("worker: cannot set up its output ({})", std::io::Error::last_os_error())));
+        }
+        Ok(std::fs::File::from_raw_fd(fd))
+    }
 }
 
 /// The worker side: reads the init line, builds its envs, then serves reset/step requests on
