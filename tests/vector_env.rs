@@ -47,11 +47,11 @@ fn a_broken_worker_is_reported_not_waited_for() {
         .err()
         .expect("a worker that exits at once fails the vector env")
         .to_string();
-    assert!(err.contains("env worker for envs 0..1 failed"), "{err}");
+    assert!(err.contains("env worker for envs 1..2 failed"), "{err}");
     // A worker whose envs cannot be built reports why.
     let bad = EnvSpec { modifications: vec!["no_such_modification".into()], ..spec() };
     let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_groundrl"));
-    let err = VecEnv::new(Game::Seaquest, &bad, &config.layout, &config.spec.objects, 2, 0, &Workers::Processes { count: 1, exe }).err().unwrap().to_string();
+    let err = VecEnv::new(Game::Seaquest, &bad, &config.layout, &config.spec.objects, 2, 0, &Workers::Processes { count: 2, exe }).err().unwrap().to_string();
     assert!(err.contains("unknown seaquest modification 'no_such_modification'"), "{err}");
 }
 

@@ -55,7 +55,7 @@ enum BenchCommand {
         /// Agent steps to time (over all envs).
         #[arg(long, default_value_t = 4000)]
         steps: u64,
-        /// Worker processes (0: all envs in this process).
+        /// Processes stepping envs in parallel, this one included (0 or 1: all in this process).
         #[arg(long, default_value_t = 0)]
         workers: usize,
         /// Number of envs (default: 2 per worker, at least 1).

@@ -1,7 +1,8 @@
 //! Vectorised environments with auto-reset (Section 5.1.2: N envs stepped together). The GIL
-//! serialises emulation inside one process, so the envs can run in K worker processes (the same
-//! binary started as `groundrl __env-worker`), talking a small binary protocol over pipes. A
-//! worker that dies is reported with its error output; the trainer never hangs on it.
+//! serialises emulation inside one process, so the envs can run in K processes: this one and
+//! K − 1 workers (the same binary started as `groundrl __env-worker`), talking a small binary
+//! protocol over pipes. A worker that dies is reported with its error output; the trainer never
+//! hangs on it.
 
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::PathBuf;
@@ -53,9 +54,11 @@ pub struct EnvOutput {
 pub enum Workers {
     /// All envs in this process, stepped one after another.
     InProcess,
-    /// The envs split over `count` worker processes running `exe __env-worker`.
+    /// The envs split into `count` shares stepped in parallel: one in this process, the others
+    /// in `count − 1` worker processes running `exe __env-worker` (so that on K CPUs, K
+    /// processes step envs and none only waits).
     Processes {
-        /// Number of worker processes.
+        /// Number of processes stepping envs, this one included.
         count: usize,
         /// The groundrl binary.
         exe: PathBuf,
@@ -138,14 +141,11 @@ struct Worker {
     envs: std::ops::Range<usize>,
 }
 
-enum Backend {
-    Local(Local),
-    Workers(Vec<Worker>),
-}
-
-/// N environments stepped together, with auto-reset.
+/// N environments stepped together, with auto-reset. The first share of the envs runs in this
+/// process, the other shares in worker processes; all shares step at the same time.
 pub struct VecEnv {
-    backend: Backend,
+    local: Local,
+    workers: Vec<Worker>,
     n: usize,
     rows: usize,
     frame_len: usize,
@@ -167,22 +167,24 @@ impl VecEnv {
             objects: objects.to_vec(),
             seeds: range.map(|i| seed + i as u64).collect(),
         };
-        let backend = match workers {
-            Workers::InProcess => Backend::Local(Local::new(&init(0..n))?),
-            Workers::Processes { count, exe } => {
+        let k = match workers {
+            Workers::InProcess => 1,
+            Workers::Processes { count, .. } => (*count).clamp(1, n),
+        };
+        let share = |w: usize| (w * n / k)..((w + 1) * n / k);
+        let mut procs = Vec::with_capacity(k - 1);
+        if let Workers::Processes { exe, .. } = workers {
+            if k > 1 {
                 // Provision the Python side here, once, before the workers need it.
                 crate::provision::ensure()?;
-                let k = (*count).clamp(1, n);
-                let mut ws = Vec::with_capacity(k);
-                for w in 0..k {
-                    let range = (w * n / k)..((w + 1) * n / k);
-                    ws.push(spawn(exe, &init(range.clone()), range)?);
-                }
-                Backend::Workers(ws)
             }
-        };
+            for w in 1..k {
+                procs.push(spawn(exe, &init(share(w)), share(w))?);
+            }
+        }
+        let local = Local::new(&init(share(0)))?;
         let frame_len = spec.frames.as_ref().map_or(0, |f| f.stack * f.size * f.size);
-        Ok(VecEnv { backend, n, rows, frame_len })
+        Ok(VecEnv { local, workers: procs, n, rows, frame_len })
     }
 
     /// Number of envs.
@@ -197,21 +199,12 @@ impl VecEnv {
 
     /// Resets all envs; returns their first states (and frames).
     pub fn reset(&mut self) -> Result<Vec<EnvOutput>> {
-        match &mut self.backend {
-            Backend::Local(l) => l.reset(),
-            Backend::Workers(ws) => {
-                for w in ws.iter_mut() {
-                    send(w, &[OP_RESET])?;
-                }
-                let mut out = Vec::with_capacity(self.n);
-                for w in ws.iter_mut() {
-                    for _ in w.envs.clone() {
-                        out.push(read_output(w, self.rows, self.frame_len)?);
-                    }
-                }
-                Ok(out)
-            }
+        for w in self.workers.iter_mut() {
+            send(w, &[OP_RESET])?;
         }
+        let mut out = self.local.reset()?;
+        self.collect(&mut out)?;
+        Ok(out)
     }
 
     /// Steps every env with its action; finished episodes are reset automatically.
@@ -222,33 +215,33 @@ impl VecEnv {
         if let Some(a) = actions.iter().find(|a| **a >= 18) {
             return Err(Error::Invalid(format!("action {a} is not one of the 18 ALE actions")));
         }
-        match &mut self.backend {
-            Backend::Local(l) => l.step(actions),
-            Backend::Workers(ws) => {
-                for w in ws.iter_mut() {
-                    let mut msg = vec![OP_STEP];
-                    msg.extend(actions[w.envs.clone()].iter().map(|a| *a as u8));
-                    send(w, &msg)?;
-                }
-                let mut out = Vec::with_capacity(self.n);
-                for w in ws.iter_mut() {
-                    for _ in w.envs.clone() {
-                        out.push(read_output(w, self.rows, self.frame_len)?);
-                    }
-                }
-                Ok(out)
+        for w in self.workers.iter_mut() {
+            let mut msg = vec![OP_STEP];
+            msg.extend(actions[w.envs.clone()].iter().map(|a| *a as u8));
+            send(w, &msg)?;
+        }
+        let mut out = self.local.step(&actions[..self.local.slots.len()])?;
+        self.collect(&mut out)?;
+        Ok(out)
+    }
+
+    /// Appends the workers' answers, in env order.
+    fn collect(&mut self, out: &mut Vec<EnvOutput>) -> Result<()> {
+        out.reserve(self.n - out.len());
+        for w in self.workers.iter_mut() {
+            for _ in w.envs.clone() {
+                out.push(read_output(w, self.rows, self.frame_len)?);
             }
         }
+        Ok(())
     }
 }
 
 impl Drop for VecEnv {
     fn drop(&mut self) {
-        if let Backend::Workers(ws) = &mut self.backend {
-            for w in ws.iter_mut() {
-                let _ = w.child.kill();
-                let _ = w.child.wait();
-            }
+        for w in self.workers.iter_mut() {
+            let _ = w.child.kill();
+            let _ = w.child.wait();
         }
     }
 }
