@@ -104,3 +104,18 @@ fn stage_settings_cap_repeat_and_shape_rewards() {
     let err = AtariEnv::new(Game::Kangaroo, &EnvSpec { modifications: vec!["disable_monkey".into()], ..Default::default() }, 0).unwrap_err();
     assert!(err.to_string().contains("known: disable_monkeys"));
 }
+
+#[test]
+fn reseeding_replays_the_same_episode() {
+    let mut env = AtariEnv::new(Game::Seaquest, &EnvSpec::default(), 1).unwrap();
+    let run = |env: &mut AtariEnv| -> Vec<[u8; 128]> {
+        env.reset_with_seed(9).unwrap();
+        (0..50).map(|t| {
+            env.step([0, 1, 3, 5, 17][t % 5]).unwrap();
+            *env.ram()
+        }).collect()
+    };
+    let a = run(&mut env);
+    let b = run(&mut env);
+    assert!(a == b, "the same seed replays the same episode");
+}

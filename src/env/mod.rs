@@ -157,7 +157,6 @@ pub struct AtariEnv {
     episode_start: bool,
     episode_steps: u32,
     episode_goals: u32,
-    seed: u64,
     seeded: bool,
     stack: Option<frames::FrameStack>,
     lives: i32,
@@ -191,7 +190,6 @@ impl AtariEnv {
             episode_start: true,
             episode_steps: 0,
             episode_goals: 0,
-            seed,
             seeded: true,
             stack: spec.frames.as_ref().map(frames::FrameStack::new),
             lives: 0,
@@ -256,7 +254,6 @@ impl AtariEnv {
 
     /// Re-seeds the emulator and resets (gymnasium's `reset(seed=s)`).
     pub fn reset_with_seed(&mut self, seed: u64) -> Result<&[Option<GameObject>]> {
-        self.seed = seed;
         self.emu.reset(Some(seed))?;
         self.seeded = true;
         self.reset()
