@@ -35,9 +35,9 @@ pub struct EnvBench {
     pub raw_steps_per_sec: f64,
     /// steps_per_sec / raw_steps_per_sec.
     pub ratio: f64,
-    /// With several workers: the same envs on one worker, measured in the same run.
-    pub one_worker_steps_per_sec: Option<f64>,
-    /// steps_per_sec / one_worker_steps_per_sec.
+    /// With K > 1: the same envs all in one process, measured in the same run.
+    pub one_process_steps_per_sec: Option<f64>,
+    /// steps_per_sec / one_process_steps_per_sec.
     pub scaling: Option<f64>,
 }
 
@@ -104,7 +104,7 @@ pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers, frames: bool)
     }
     let steps_per_sec = timed as f64 / t_env;
     let raw_steps_per_sec = timed as f64 / t_raw;
-    let one_worker_steps_per_sec = single.is_some().then(|| timed as f64 / t_single);
+    let one_process_steps_per_sec = single.is_some().then(|| timed as f64 / t_single);
     let workers = match workers {
         Workers::InProcess => 0,
         Workers::Processes { count, .. } => *count,
@@ -119,7 +119,7 @@ pub fn run(game: Game, steps: u64, envs: usize, workers: &Workers, frames: bool)
         steps_per_sec,
         raw_steps_per_sec,
         ratio: steps_per_sec / raw_steps_per_sec,
-        one_worker_steps_per_sec,
-        scaling: one_worker_steps_per_sec.map(|one| steps_per_sec / one),
+        one_process_steps_per_sec,
+        scaling: one_process_steps_per_sec.map(|one| steps_per_sec / one),
     })
 }
