@@ -357,26 +357,7 @@ impl Parser<'_> {
         let name = self.name("a predicate name after 'pred'")?;
         self.expect(TokenKind::LParen, "expected '(' after the predicate name")?;
         self.skip_newlines();
-        let mut arg_types = Vec::new();
-        if self.at(TokenKind::RParen) {
-            self.bump();
-        } else {
-            loop {
-                arg_types.push(self.name("an argument type")?);
-                self.skip_newlines();
-                match self.peek().kind {
-                    TokenKind::Comma => {
-                        self.bump();
-                        self.skip_newlines();
-                    }
-                    TokenKind::RParen => {
-                        self.bump();
-                        break;
-                    }
-                    _ => return Err(self.unexpected("expected ')' or ',' after argument type")),
-                }
-            }
-        }
+        let arg_types = self.list_until_rparen(|p| p.name("an argument type"), "expected ')' or ',' after argument type")?;
         self.end_statement("expected '.' or end of line after the declaration")?;
         Ok(PredDecl {
             name,
@@ -447,31 +428,42 @@ impl Parser<'_> {
         if self.at(TokenKind::LParen) {
             self.bump();
             self.skip_newlines();
-            if self.at(TokenKind::RParen) {
-                self.bump();
-            } else {
-                loop {
-                    args.push(self.term()?);
-                    self.skip_newlines();
-                    match self.peek().kind {
-                        TokenKind::Comma => {
-                            self.bump();
-                            self.skip_newlines();
-                        }
-                        TokenKind::RParen => {
-                            self.bump();
-                            break;
-                        }
-                        _ => return Err(self.unexpected("expected ')' or ',' after argument")),
-                    }
-                }
-            }
+            args = self.list_until_rparen(Self::term, "expected ')' or ',' after argument")?;
         }
         Ok(Atom {
             predicate: name.name,
             args,
             span: name.span,
         })
+    }
+
+    /// `[ item { ',' item } ] ')'`, after the opening parenthesis; newlines may follow any item
+    /// or comma. `after` is the error when something else follows an item.
+    fn list_until_rparen<T>(
+        &mut self,
+        mut item: impl FnMut(&mut Self) -> Result<T, LogicError>,
+        after: &str,
+    ) -> Result<Vec<T>, LogicError> {
+        let mut items = Vec::new();
+        if self.at(TokenKind::RParen) {
+            self.bump();
+            return Ok(items);
+        }
+        loop {
+            items.push(item(self)?);
+            self.skip_newlines();
+            match self.peek().kind {
+                TokenKind::Comma => {
+                    self.bump();
+                    self.skip_newlines();
+                }
+                TokenKind::RParen => {
+                    self.bump();
+                    return Ok(items);
+                }
+                _ => return Err(self.unexpected(after)),
+            }
+        }
     }
 
     /// `term := name | VARIABLE`
