@@ -5,36 +5,16 @@
 
 use std::path::{Path, PathBuf};
 
-use groundrl::logic::{ObjectType, ProgramKind, TypeEnv};
+use groundrl::logic::{ProgramKind, TypeEnv};
 
-/// Kangaroo-like object layout.
+/// The logic types of the shipped Kangaroo config's object layout.
 pub fn kangaroo_env() -> TypeEnv {
-    TypeEnv::new(vec![
-        ObjectType::numbered("player", 1),
-        ObjectType::numbered("child", 1),
-        ObjectType::numbered("monkey", 4),
-        ObjectType::numbered("falling_coconut", 1),
-        ObjectType::numbered("thrown_coconut", 3),
-        ObjectType::numbered("fruit", 3),
-        ObjectType::numbered("bell", 1),
-        ObjectType::numbered("ladder", 6),
-        ObjectType::numbered("platform", 20),
-    ])
+    groundrl::config::Config::builtin("kangaroo").unwrap().layout.type_env()
 }
 
-/// Seaquest-like object layout.
+/// The logic types of the shipped Seaquest config's object layout.
 pub fn seaquest_env() -> TypeEnv {
-    TypeEnv::new(vec![
-        ObjectType::numbered("player", 1),
-        ObjectType::numbered("shark", 12),
-        ObjectType::numbered("submarine", 12),
-        ObjectType::numbered("diver", 4),
-        ObjectType::numbered("enemy_missile", 4),
-        ObjectType::numbered("surface_submarine", 1),
-        ObjectType::numbered("player_missile", 1),
-        ObjectType::numbered("oxygen_bar", 1),
-        ObjectType::numbered("collected_diver", 6),
-    ])
+    groundrl::config::Config::builtin("seaquest").unwrap().layout.type_env()
 }
 
 /// The value of header comment `# {key}: value` in `source`, if present.
