@@ -20,7 +20,7 @@ use candle_core::{DType, Device, Tensor, D};
 use candle_nn::{VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 
-pub use exact::{is_exact, Exact, KNOWN_EXACT};
+pub use exact::{is_exact, BoundExact, Exact, KNOWN_EXACT};
 pub use handcrafted::{HandCrafted, KNOWN_HANDCRAFTED};
 pub use mlp::{seeded_init, Mlp};
 pub use proxy::{offset_grid, ProxyGrid};
@@ -91,7 +91,7 @@ pub enum Valuation {
     /// Hand-crafted rule.
     HandCrafted(HandCrafted),
     /// Exact non-spatial predicate.
-    Exact(Exact),
+    Exact(BoundExact),
     /// Proxy grid with bilinear interpolation.
     Proxy(ProxyGrid),
 }
@@ -165,7 +165,7 @@ impl Valuation {
                 (mlp.forward(&x)? * visibility(args)?).map_err(Error::from)
             }
             Valuation::HandCrafted(h) => h.eval(args),
-            Valuation::Exact(e) => e.eval(ctx, args),
+            Valuation::Exact(e) => e.eval(args),
             Valuation::Proxy(grid) => {
                 let x = offsets(args, &ctx.scene)?;
                 (grid.interpolate(&x)? * visibility(args)?).map_err(Error::from)
@@ -384,7 +384,8 @@ pub fn build_valuation(
         ),
         ValuationKind::Exact => Valuation::Exact(
             Exact::for_predicate(&block.name, &block.arg_types)
-                .map_err(|m| Error::config(&config.file, format!("valuations.{}", block.name), m))?,
+                .map_err(|m| Error::config(&config.file, format!("valuations.{}", block.name), m))?
+                .bind(&config.layout, device)?,
         ),
         ValuationKind::Proxy(path) => {
             let (file, text) = config.read_relative(&format!("valuations.{}", block.name), path)?;
