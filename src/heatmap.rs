@@ -6,7 +6,7 @@
 use candle_core::{Device, Tensor, D};
 
 use crate::error::{check_shape, Error, Result};
-use crate::grounding::{AtomBlock, GroundArg};
+use crate::grounding::AtomBlock;
 use crate::layout::{FEATURES, VISIBLE, X, Y};
 use crate::valuation::{Context, GroundValuation, HandCrafted, ProxyGrid, Valuation, ValuationKind};
 
@@ -134,23 +134,4 @@ fn references(valuation: &GroundValuation, scene: &Tensor) -> Result<Vec<[f32; 2
         }
     }
     Ok(out)
-}
-
-impl GroundValuation {
-    /// Rows of the objects the player is related to (all arguments after the first).
-    pub fn reference_rows(&self) -> Vec<usize> {
-        let mut rows: Vec<usize> = self
-            .arg_rows()
-            .iter()
-            .skip(1)
-            .flatten()
-            .filter_map(|a| match a {
-                GroundArg::Row(r) => Some(*r),
-                GroundArg::State => None,
-            })
-            .collect();
-        rows.sort_unstable();
-        rows.dedup();
-        rows
-    }
 }

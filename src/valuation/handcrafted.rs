@@ -139,3 +139,16 @@ fn same_floor(a: &Tensor, b: &Tensor) -> Result<Tensor> {
     Ok(((ia.eq(&ib)?.to_dtype(a.dtype())? * va)? * vb)?)
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_listed_name_has_a_rule() {
+        for name in KNOWN_HANDCRAFTED {
+            assert!(HandCrafted::for_predicate(name).is_some(), "{name}");
+        }
+        assert!(HandCrafted::for_predicate("nothing_around").is_none());
+    }
+}

@@ -195,7 +195,7 @@ pub fn check_kind(file: &str, p: &Predicate, kind: &ValuationKind) -> Result<()>
             }
         }
         ValuationKind::Handcrafted => {
-            if !KNOWN_HANDCRAFTED.contains(&p.name.as_str()) {
+            if HandCrafted::for_predicate(&p.name).is_none() {
                 return Err(Error::config(file, field, format!(
                     "BlendRL has no hand-crafted valuation '{}'; hand-crafted valuations: {}",
                     p.name, KNOWN_HANDCRAFTED.join(", "))));
@@ -275,6 +275,24 @@ impl GroundValuation {
         let v = self.valuation.eval(ctx, &args)?;
         // Predicates over the whole state alone give one value per sample.
         Ok(if v.rank() == 1 { v.unsqueeze(1)? } else { v })
+    }
+
+    /// Rows of the objects the player is related to (all arguments after the first), e.g. the
+    /// ladders a heatmap marks.
+    pub fn reference_rows(&self) -> Vec<usize> {
+        let mut rows: Vec<usize> = self
+            .rows
+            .iter()
+            .skip(1)
+            .flatten()
+            .filter_map(|a| match a {
+                GroundArg::Row(r) => Some(*r),
+                GroundArg::State => None,
+            })
+            .collect();
+        rows.sort_unstable();
+        rows.dedup();
+        rows
     }
 
     /// The atoms' arguments: `arg_rows()[j][n]` is argument j of atom n.
