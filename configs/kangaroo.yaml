@@ -2,16 +2,17 @@
 # (reference/atari-objects.md §3.1); rows of the state tensor follow this order, so E = 40.
 game: kangaroo
 scene: { width: 160, height: 210 }
+# size: OCAtari's [w, h] in points (atari-objects.md §3.2), used by primitive proxies.
 objects:
-  - { category: Player, max: 1, feature: orientation }
-  - { category: Child, max: 1 }
-  - { category: Monkey, max: 4 }
-  - { category: FallingCoconut, max: 1 }
-  - { category: ThrownCoconut, max: 3 }
-  - { category: Fruit, max: 3 }
-  - { category: Bell, max: 1 }
-  - { category: Ladder, max: 6 }
-  - { category: Platform, max: 20 }
+  - { category: Player, max: 1, feature: orientation, size: [8, 24] }   # h 15–23 in some poses, 16 ducking
+  - { category: Child, max: 1, size: [8, 15] }
+  - { category: Monkey, max: 4, size: [6, 15] }
+  - { category: FallingCoconut, max: 1, size: [2, 3] }
+  - { category: ThrownCoconut, max: 3, size: [2, 3] }
+  - { category: Fruit, max: 3, size: [8, 11] }     # 7×9 to 8×11 by kind; the largest
+  - { category: Bell, max: 1, size: [6, 11] }
+  - { category: Ladder, max: 6, size: [8, 35] }    # level 0; levels 1–2 have ladders 4–28 tall
+  - { category: Platform, max: 20, size: [128, 4] } # level-0 floors; other platforms are 12–128 wide
 programs:
   # The thesis' programs (Fig. 4.3). BlendRL's: rules/kangaroo/blendrl/{policy,blending}.lp
   policy: rules/kangaroo/thesis/policy.lp
@@ -32,4 +33,16 @@ reasoning: { gamma: 0.01, steps: 2, tnorm: product, tconorm: logsumexp }
 clause_weights:
   policy: { init: 10.0, learnable: false }    # fixed in stage 1 (Section 5.1.3)
   blending: { init: 10.0, learnable: true }
-aligner: { grid: 49, c_ca: 0.3, gamma_ca: 1.0 }
+# Concept aligner (Eq. 4.7–4.9). proxies: per learned predicate a primitive (Section 4.2.3 (2);
+# offsets are first argument minus second, sizes from `objects`) or {file: GRID.json}; or a
+# folder of <predicate>.json grids (e.g. LLM proxies).
+aligner:
+  grid: 49
+  c_ca: 0.3
+  gamma_ca: 1.0
+  proxies:
+    on_ladder: { primitive: on }                 # the player's box overlaps the ladder's
+    left_of_ladder: { primitive: left_of }       # player left of the ladder, same level
+    right_of_ladder: { primitive: right_of }
+    close_by_monkey: { primitive: close_by }     # boxes at most 24 points apart (the player's height)
+    close_by_throwncoconut: { primitive: close_by }

@@ -2,16 +2,17 @@
 # (reference/atari-objects.md §4.1), E = 42 as in Table 5.2.
 game: seaquest
 scene: { width: 160, height: 210 }
+# size: OCAtari's [w, h] in points (atari-objects.md §4.2), used by primitive proxies.
 objects:
-  - { category: Player, max: 1, feature: orientation }
-  - { category: Shark, max: 12 }
-  - { category: Submarine, max: 12 }
-  - { category: Diver, max: 4 }
-  - { category: EnemyMissile, max: 4 }
-  - { category: SurfaceSubmarine, max: 1 }
-  - { category: PlayerMissile, max: 1 }
-  - { category: OxygenBar, max: 1, feature: value }
-  - { category: CollectedDiver, max: 6 }
+  - { category: Player, max: 1, feature: orientation, size: [16, 11] }
+  - { category: Shark, max: 12, size: [8, 7] }
+  - { category: Submarine, max: 12, size: [8, 11] }
+  - { category: Diver, max: 4, size: [8, 11] }
+  - { category: EnemyMissile, max: 4, size: [6, 4] }
+  - { category: SurfaceSubmarine, max: 1, size: [8, 11] }
+  - { category: PlayerMissile, max: 1, size: [8, 1] }
+  - { category: OxygenBar, max: 1, feature: value, size: [63, 5] }  # full bar; w = min(oxygen, 63)
+  - { category: CollectedDiver, max: 6, size: [8, 9] }
 programs:
   # The thesis' programs (Fig. 4.3). BlendRL's: rules/seaquest/blendrl/{policy,blending}.lp
   policy: rules/seaquest/thesis/policy.lp
@@ -32,4 +33,20 @@ reasoning: { gamma: 0.01, steps: 2, tnorm: product, tconorm: logsumexp }
 clause_weights:
   policy: { init: 10.0, learnable: false }
   blending: { init: 10.0, learnable: true }
-aligner: { grid: 49, c_ca: 0.3, gamma_ca: 1.0 }
+# Concept aligner (Eq. 4.7–4.9). proxies: per learned predicate a primitive (Section 4.2.3 (2);
+# offsets are first argument minus second, sizes from `objects`; `enemy` = shark | submarine
+# takes the larger size) or {file: GRID.json}; or a folder of <predicate>.json grids.
+aligner:
+  grid: 49
+  c_ca: 0.3
+  gamma_ca: 1.0
+  proxies:
+    # The submarine moves freely in Seaquest: the directions are half-planes (no same-level test).
+    left_of_diver: { primitive: left_of, aligned: false }
+    right_of_diver: { primitive: right_of, aligned: false }
+    higher_than_diver: { primitive: above, aligned: false }
+    deeper_than_diver: { primitive: below, aligned: false }
+    # Enemies and missiles move fast: close is within 36 points between the boxes (about the
+    # 48 points between centres of BlendRL's valuation), not the default one object length (16).
+    close_by_enemy: { primitive: close_by, distance: 36 }
+    close_by_missile: { primitive: close_by, distance: 36 }

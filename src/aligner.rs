@@ -12,6 +12,7 @@ use candle_core::{DType, Device, Tensor};
 
 use crate::config::{AlignerSpec, Config};
 use crate::error::{Error, Result};
+use crate::proxy::{proxy_grid, ProxiesSpec};
 use crate::valuation::{ProxyGrid, ValuationSet};
 
 pub use crate::valuation::offset_grid;
@@ -40,17 +41,30 @@ impl ConceptAligner {
         Ok(ConceptAligner { k, grid, targets: BTreeMap::new(), c_ca: spec.c_ca, gamma_ca: spec.gamma_ca })
     }
 
-    /// An aligner with the proxies of the config's `aligner.proxies` folder, one
-    /// `<predicate>.json` per learned predicate of `valuations`.
+    /// An aligner with the proxies of the config's `aligner.proxies`: from a folder, one
+    /// `<predicate>.json` per learned predicate of `valuations`; from a map, the source given
+    /// for each learned predicate (a primitive, Section 4.2.3 (2), or a grid file), leaving
+    /// learned predicates without an entry unaligned.
     pub fn from_config(config: &Config, valuations: &ValuationSet, device: &Device, dtype: DType) -> Result<ConceptAligner> {
         let spec = &config.spec.aligner;
         let mut aligner = Self::new(spec, device, dtype)?;
-        if let Some(dir) = &spec.proxies {
-            for (name, _) in valuations.learned() {
-                let rel = format!("{}/{name}.json", dir.trim_end_matches('/'));
-                let (file, text) = config.read_relative("aligner.proxies", &rel)?;
-                let grid = ProxyGrid::from_json(&file, &text, device)?;
-                aligner.set_proxy(name, &grid)?;
+        match &spec.proxies {
+            None => {}
+            Some(ProxiesSpec::Folder(dir)) => {
+                for (name, _) in valuations.learned() {
+                    let rel = format!("{}/{name}.json", dir.trim_end_matches('/'));
+                    let (file, text) = config.read_relative("aligner.proxies", &rel)?;
+                    let grid = ProxyGrid::from_json(&file, &text, device)?;
+                    aligner.set_proxy(name, &grid)?;
+                }
+            }
+            Some(ProxiesSpec::Map(map)) => {
+                for (name, _) in valuations.learned() {
+                    if let Some(source) = map.get(name) {
+                        let grid = proxy_grid(config, name, source, aligner.k, device)?;
+                        aligner.set_proxy(name, &grid)?;
+                    }
+                }
             }
         }
         Ok(aligner)

@@ -16,6 +16,7 @@ use crate::error::{Error, Result};
 use crate::fuzzy::{TConorm, TNorm};
 use crate::layout::{CategorySpec, ObjectLayout};
 use crate::logic::{self, Program, ProgramKind, ALE_ACTIONS};
+use crate::proxy::ProxiesSpec;
 use crate::valuation::{ValuationKind, KNOWN_EXACT, KNOWN_HANDCRAFTED};
 
 /// Parses a YAML document into `T`, naming the file, the field path and the position on error.
@@ -195,10 +196,12 @@ pub struct AlignerSpec {
     /// Attenuation γ_CA ∈ [0, 1] of Eq. 4.9.
     #[serde(default = "default_gamma_ca")]
     pub gamma_ca: f64,
-    /// Folder (relative to the config file) holding one proxy grid `<predicate>.json` per
-    /// learned predicate; without it the aligner is off.
-    #[serde(default)]
-    pub proxies: Option<String>,
+    /// The proxies g^p: a folder (relative to the config file) holding one proxy grid
+    /// `<predicate>.json` per learned predicate, or a map from predicate to
+    /// `{primitive: NAME, …}` or `{file: PATH}` (see [`crate::proxy`]); without it the aligner
+    /// is off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub proxies: Option<ProxiesSpec>,
 }
 
 fn default_grid() -> usize {
@@ -362,6 +365,7 @@ impl Config {
         let blending = logic::load_program(&bfile, &btext, &env, &ProgramKind::Blending)?;
         let config = Config { file: file.to_string(), origin, spec, layout, policy, blending };
         config.check_valuations()?;
+        crate::proxy::check_proxies(&config)?;
         Ok(config)
     }
 

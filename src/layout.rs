@@ -44,6 +44,10 @@ pub struct CategorySpec {
     /// What the fourth feature holds.
     #[serde(default)]
     pub feature: Feature,
+    /// Bounding-box size `[w, h]` of the category's objects in scene points (OCAtari's `w`,
+    /// `h`), used by primitive proxies (Section 4.2.3 (2)); optional, omitted when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size: Option<[f64; 2]>,
 }
 
 /// A category with its place in the state tensor.
@@ -59,6 +63,8 @@ pub struct Category {
     pub count: usize,
     /// What the fourth feature holds.
     pub feature: Feature,
+    /// Bounding-box size `[w, h]` in scene points, if the config gives one.
+    pub size: Option<[f64; 2]>,
 }
 
 impl Category {
@@ -100,6 +106,13 @@ impl ObjectLayout {
             if spec.max == 0 {
                 return Err(format!("objects[{i}].max: must be at least 1 for '{name}'"));
             }
+            if let Some([w, h]) = spec.size {
+                if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
+                    return Err(format!(
+                        "objects[{i}].size: [{w}, {h}] is not a size; write [w, h] with positive widths and heights in points"
+                    ));
+                }
+            }
             let type_name = snake_case(name);
             if categories.iter().any(|c: &Category| c.type_name == type_name) {
                 return Err(format!("objects[{i}].category: '{name}' is listed twice"));
@@ -110,6 +123,7 @@ impl ObjectLayout {
                 offset,
                 count: spec.max,
                 feature: spec.feature,
+                size: spec.size,
             });
             offset += spec.max;
         }
@@ -135,6 +149,12 @@ impl ObjectLayout {
     /// The category with the given logic type name (`ladder`) or class name (`Ladder`).
     pub fn category(&self, name: &str) -> Option<&Category> {
         self.categories.iter().find(|c| c.type_name == name || c.name == name)
+    }
+
+    /// The index of a category in the config's `objects:` list (for error messages such as
+    /// `objects[3].size`), by logic type name or class name.
+    pub fn category_index(&self, name: &str) -> Option<usize> {
+        self.categories.iter().position(|c| c.type_name == name || c.name == name)
     }
 
     /// The row of the player (always 0).
@@ -182,7 +202,7 @@ mod tests {
     use super::*;
 
     fn spec(category: &str, max: usize) -> CategorySpec {
-        CategorySpec { category: category.into(), max, feature: Feature::None }
+        CategorySpec { category: category.into(), max, feature: Feature::None, size: None }
     }
 
     #[test]
@@ -207,5 +227,20 @@ mod tests {
             .unwrap_err();
         assert!(err.contains("listed twice"), "{err}");
         assert!(ObjectLayout::new(&[spec("Player", 0)]).unwrap_err().contains("at least 1"));
+    }
+
+    #[test]
+    fn sizes_are_optional_and_must_be_positive() {
+        let mut ladder = spec("Ladder", 6);
+        ladder.size = Some([8.0, 35.0]);
+        let layout = ObjectLayout::new(&[spec("Player", 1), ladder.clone()]).unwrap();
+        assert_eq!(layout.category("ladder").unwrap().size, Some([8.0, 35.0]));
+        assert_eq!(layout.category("player").unwrap().size, None);
+        assert_eq!(layout.category_index("Ladder"), Some(1));
+        for bad in [[0.0, 35.0], [8.0, -1.0], [f64::NAN, 3.0]] {
+            ladder.size = Some(bad);
+            let err = ObjectLayout::new(&[spec("Player", 1), ladder.clone()]).unwrap_err();
+            assert!(err.starts_with("objects[1].size: "), "{err}");
+        }
     }
 }

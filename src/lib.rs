@@ -19,6 +19,7 @@ pub mod logic;
 pub mod objects;
 pub mod logic_policy;
 pub mod provision;
+pub mod proxy;
 pub mod reasoning;
 pub mod rng;
 pub mod valuation;

@@ -151,3 +151,66 @@ fn the_aligner_fixes_concept_misalignment_in_miniature() {
     // With the aligner: grounded on the ladder the player is on.
     assert!(right_on > 0.5 && wrong_on < 0.5, "aligner on: v(0,0) = {right_on}, v(0,48) = {wrong_on}");
 }
+
+/// L_CA of an aligner, as f64.
+fn loss_value(aligner: &ConceptAligner, module: &LogicModule) -> f64 {
+    aligner.loss(&module.valuations).unwrap().unwrap().to_dtype(DType::F64).unwrap().to_scalar::<f64>().unwrap()
+}
+
+#[test]
+fn the_shipped_primitive_proxies_align_every_learned_predicate() {
+    for game in ["kangaroo", "seaquest"] {
+        let config = Config::builtin(game).unwrap();
+        for role in [Role::Policy, Role::Blending] {
+            let module = LogicModule::new(&config, role, &Device::Cpu, DType::F32).unwrap();
+            module.valuations.reseed(3).unwrap();
+            let aligner = ConceptAligner::from_config(&config, &module.valuations, &Device::Cpu, DType::F32).unwrap();
+            let learned: Vec<&str> = module.valuations.learned().map(|(n, _)| n).collect();
+            assert!(!learned.is_empty());
+            assert_eq!(aligner.predicates().collect::<Vec<_>>(), { let mut l = learned.clone(); l.sort(); l }, "{game}");
+            let entropy = aligner.proxy_entropy(&module.valuations).unwrap();
+            let mut opt = adam(module.valuations.varmap().all_vars(), 1e-2);
+            let first = loss_value(&aligner, &module);
+            assert!(first.is_finite() && entropy.is_finite());
+            for _ in 0..40 {
+                let loss = aligner.loss(&module.valuations).unwrap().unwrap();
+                opt.backward_step(&loss).unwrap();
+            }
+            let last = loss_value(&aligner, &module);
+            assert!(last.is_finite() && last < 0.7 * first, "{game} {learned:?}: L_CA {first} → {last}");
+            assert!(last >= entropy - 1e-4, "L_CA {last} is bounded below by the proxy entropy {entropy}");
+        }
+    }
+}
+
+#[test]
+fn proxies_mix_primitives_and_files_and_the_folder_form_still_works() {
+    // Map form: a grid file for on_ladder, primitives for three others, none for the coconut.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/valid_configs/proxy_primitives.yaml");
+    let config = Config::load(&path).unwrap();
+    let policy = LogicModule::new(&config, Role::Policy, &Device::Cpu, DType::F32).unwrap();
+    let aligner = ConceptAligner::from_config(&config, &policy.valuations, &Device::Cpu, DType::F32).unwrap();
+    assert_eq!(aligner.predicates().collect::<Vec<_>>(), ["left_of_ladder", "on_ladder", "right_of_ladder"]);
+    // The 5×5 file grid is 1 at the zero offset only; interpolated onto the 49-grid.
+    let on = aligner.target("on_ladder").unwrap().to_vec1::<f32>().unwrap();
+    assert!((on[24 * 49 + 24] - 1.0).abs() < 1e-5 && on[0].abs() < 1e-6);
+    let blending = LogicModule::new(&config, Role::Blending, &Device::Cpu, DType::F32).unwrap();
+    let aligner = ConceptAligner::from_config(&config, &blending.valuations, &Device::Cpu, DType::F32).unwrap();
+    assert_eq!(aligner.predicates().collect::<Vec<_>>(), ["close_by_monkey"], "close_by_throwncoconut has no entry");
+    assert!(loss_value(&aligner, &blending).is_finite());
+
+    // Folder form: one <predicate>.json per learned predicate.
+    let dir = tempfile::tempdir().unwrap();
+    let tiny = tiny_config(dir.path());
+    std::fs::create_dir(dir.path().join("grids")).unwrap();
+    let grid = ProxyGrid::from_fn(49, &Device::Cpu, |dx, dy| sigmoid(-40.0 * dx.abs() + 2.0) * sigmoid(-20.0 * dy.abs() + 2.0)).unwrap();
+    std::fs::write(dir.path().join("grids/on_ladder.json"), grid.to_json(Some("on_ladder"), None)).unwrap();
+    let text = std::fs::read_to_string(dir.path().join("tiny.yaml")).unwrap() + "aligner: { proxies: grids }\n";
+    std::fs::write(dir.path().join("tiny.yaml"), text).unwrap();
+    let tiny = Config::load(dir.path().join("tiny.yaml")).unwrap_or_else(|e| panic!("{e} (was {})", tiny.file));
+    let module = LogicModule::new(&tiny, Role::Policy, &Device::Cpu, DType::F32).unwrap();
+    let aligner = ConceptAligner::from_config(&tiny, &module.valuations, &Device::Cpu, DType::F32).unwrap();
+    assert_eq!(aligner.predicates().collect::<Vec<_>>(), ["on_ladder"]);
+    let got = aligner.target("on_ladder").unwrap().to_vec1::<f32>().unwrap();
+    assert!(got.iter().zip(grid.values()).all(|(a, b)| (a - b).abs() < 1e-5));
+}
