@@ -89,3 +89,19 @@ def frames(ale, action, n, first_writes, writes, screens):
         else:
             i += 1
     return int(reward), bool(ale.game_over(with_truncation=False)), bool(ale.game_truncated()), int(ale.lives()), ale.getRAM().tobytes(), shots
+
+
+def snapshot(ale):
+    """The complete ALE state, its random generator included (sticky actions draw from it), as
+    bytes; the episode and total frame counters are part of it."""
+    return bytes(ale.cloneState(include_rng=True).serialize())
+
+
+def restore(ale, state):
+    """Restores a state of `snapshot`. ale-py's own errors here are untranslated C++ exceptions,
+    so they are replaced by one that says what was wrong."""
+    try:
+        ale.restoreState(ale_py.ALEState(bytes(state)))
+    except Exception as e:
+        raise ValueError(f"not a complete ALE state of the loaded ROM ({len(state)} bytes; ale-py: {e})") from None
+    return None

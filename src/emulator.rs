@@ -216,6 +216,36 @@ impl Emulator {
         Ok(obj)
     }
 
+    /// The complete emulator state as bytes: the ALE's machine state, its random generator
+    /// (sticky actions draw from it) and its episode frame counter (truncation at `max_frames`).
+    /// The glue keeps no other state (the write lists are only a cache of their Python form).
+    /// [`Emulator::restore`] on an emulator of the same ROM and settings continues exactly.
+    pub fn snapshot(&self) -> Result<Vec<u8>> {
+        Python::attach(|py| {
+            let g = glue(py)?;
+            let b = g.call_method1("snapshot", (self.ale.bind(py),)).map_err(|e| py_err(py, "snapshot", e))?;
+            let b = b.cast::<PyBytes>().map_err(|e| Error::Emulator(format!("snapshot returned no bytes: {e}")))?;
+            Ok(b.as_bytes().to_vec())
+        })
+    }
+
+    /// Restores a state of [`Emulator::snapshot`]. A state of another ROM or a truncated one is
+    /// refused (the emulator is then unchanged); the ALE does not detect every corruption, so
+    /// callers that read states from files protect them with a checksum (as the env layer does).
+    pub fn restore(&mut self, state: &[u8]) -> Result<()> {
+        Python::attach(|py| {
+            let g = glue(py)?;
+            g.call_method1("restore", (self.ale.bind(py), PyBytes::new(py, state)))
+                .map(|_| ())
+                .map_err(|e| py_err(py, &format!("restoring a {} state", self.rom_name()), e))
+        })
+    }
+
+    /// The ROM's file name, for messages.
+    fn rom_name(&self) -> &str {
+        std::path::Path::new(&self.rom).file_stem().and_then(|s| s.to_str()).unwrap_or(&self.rom)
+    }
+
     /// Writes one RAM byte (game modifications).
     pub fn set_ram(&mut self, index: usize, value: u8) -> Result<()> {
         if index >= 128 {

@@ -65,6 +65,9 @@ pub enum Error {
     /// says what to run.
     #[error("Python side: {0}")]
     Python(String),
+    /// An environment snapshot is malformed, corrupted, or of another game or env setup.
+    #[error("env snapshot: {0}")]
+    Snapshot(String),
     /// The emulator failed while running.
     #[error("emulator: {0}")]
     Emulator(String),

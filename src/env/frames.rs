@@ -134,6 +134,25 @@ impl FrameStack {
         self.stack.push_back(obs);
     }
 
+    /// The observations held, oldest first (for snapshots).
+    pub fn observations(&self) -> Vec<Vec<u8>> {
+        self.stack.iter().cloned().collect()
+    }
+
+    /// Replaces the observations held (a snapshot's [`FrameStack::observations`]); refuses more
+    /// than `stack` of them or one that is not `size`×`size` bytes, leaving the stack unchanged.
+    pub fn set_observations(&mut self, observations: Vec<Vec<u8>>) -> Result<(), String> {
+        let len = self.spec.size * self.spec.size;
+        if observations.len() > self.spec.stack {
+            return Err(format!("{} stacked observations, at most {} expected", observations.len(), self.spec.stack));
+        }
+        if let Some(o) = observations.iter().find(|o| o.len() != len) {
+            return Err(format!("a stacked observation has {} bytes, expected {len}", o.len()));
+        }
+        self.stack = observations.into();
+        Ok(())
+    }
+
     /// The stacked observation, oldest first: [stack, size, size] bytes.
     pub fn stacked(&self) -> Vec<u8> {
         self.stack.iter().flatten().copied().collect()

@@ -15,7 +15,7 @@ pub mod vector;
 use serde::{Deserialize, Serialize};
 
 use crate::emulator::{Emulator, EmulatorSettings};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::objects::{Detector, Game, GameObject};
 use crate::rng::SplitMix64;
 use modifications::Modification;
@@ -143,6 +143,105 @@ struct EnvStep {
     game_over: bool,
     truncated: bool,
     lives: i32,
+}
+
+/// The first bytes of an env snapshot; the version is part of it.
+const SNAPSHOT_MAGIC: &[u8] = b"groundrl-env-snapshot/1 ";
+
+/// The Rust-side state of an env in a snapshot (the emulator's state follows it as bytes).
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SavedEnv {
+    spec: EnvSpec,
+    /// The modifications in effect (their debug form: they carry no state of their own).
+    mods: String,
+    rng: u64,
+    ram: Vec<u8>,
+    episode_start: bool,
+    episode_steps: u32,
+    episode_goals: u32,
+    seeded: bool,
+    stack: Option<Vec<Vec<u8>>>,
+    lives: i32,
+    game_over: bool,
+    detector: serde_json::Value,
+}
+
+/// A snapshot checked and split: the Rust-side state and the emulator's bytes.
+struct ParsedSnapshot<'a> {
+    saved: SavedEnv,
+    emulator: &'a [u8],
+}
+
+/// SHA-256 of `bytes` (the checksum of snapshots).
+pub(crate) fn digest(bytes: &[u8]) -> [u8; 32] {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).into()
+}
+
+/// Takes `n` bytes off the front of `rest`, or says what is missing.
+fn take<'a>(rest: &mut &'a [u8], n: usize, what: &str) -> Result<&'a [u8]> {
+    if rest.len() < n {
+        return Err(Error::Snapshot(format!("truncated: {what} needs {n} bytes, {} left", rest.len())));
+    }
+    let (head, tail) = rest.split_at(n);
+    *rest = tail;
+    Ok(head)
+}
+
+/// Reads a little-endian u64 length off the front of `rest`.
+fn take_len(rest: &mut &[u8], what: &str) -> Result<usize> {
+    let b = take(rest, 8, what)?;
+    let n = u64::from_le_bytes(b.try_into().map_err(|_| Error::Snapshot(format!("truncated {what}")))?);
+    usize::try_from(n).map_err(|_| Error::Snapshot(format!("{what} of {n} bytes is impossible")))
+}
+
+/// Checks an env snapshot of `game` (format, version, game, checksum) and splits it.
+///
+/// Layout: `SNAPSHOT_MAGIC`, the game's name, `\n`, the length (u64 LE) and JSON of
+/// [`SavedEnv`], the length and bytes of the emulator's state, and the SHA-256 of all before.
+fn parse_snapshot(game: Game, bytes: &[u8]) -> Result<ParsedSnapshot<'_>> {
+    if !bytes.starts_with(SNAPSHOT_MAGIC) {
+        let looks = bytes.starts_with(b"groundrl-env-snapshot/");
+        return Err(Error::Snapshot(if looks {
+            let end = bytes.iter().position(|b| *b == b' ').unwrap_or(bytes.len()).min(40);
+            format!("unsupported version '{}' (this build reads {})", String::from_utf8_lossy(&bytes[..end]), String::from_utf8_lossy(SNAPSHOT_MAGIC).trim_end())
+        } else {
+            "not a groundrl env snapshot".to_string()
+        }));
+    }
+    if bytes.len() < SNAPSHOT_MAGIC.len() + 32 {
+        return Err(Error::Snapshot(format!("truncated ({} bytes)", bytes.len())));
+    }
+    let (body, sum) = bytes.split_at(bytes.len() - 32);
+    if digest(body) != sum {
+        return Err(Error::Snapshot(format!("corrupted or truncated ({} bytes; the checksum does not match)", bytes.len())));
+    }
+    let mut rest = &body[SNAPSHOT_MAGIC.len()..];
+    let name_end = rest.iter().take(64).position(|b| *b == b'\n').ok_or_else(|| Error::Snapshot("truncated: no game name".into()))?;
+    let name = String::from_utf8_lossy(&rest[..name_end]).into_owned();
+    if name != game.rom() {
+        return Err(Error::Snapshot(format!("the snapshot is of {name}, this env plays {}", game.rom())));
+    }
+    rest = &rest[name_end + 1..];
+    let n = take_len(&mut rest, "the env state's length")?;
+    let json = take(&mut rest, n, "the env state")?;
+    let saved: SavedEnv = serde_json::from_slice(json).map_err(|e| Error::Snapshot(format!("malformed env state: {e}")))?;
+    let n = take_len(&mut rest, "the emulator state's length")?;
+    let emulator = take(&mut rest, n, "the emulator state")?;
+    if !rest.is_empty() {
+        return Err(Error::Snapshot(format!("{} unexpected bytes after the emulator state", rest.len())));
+    }
+    if saved.ram.len() != 128 {
+        return Err(Error::Snapshot(format!("the saved RAM has {} bytes, expected 128", saved.ram.len())));
+    }
+    Ok(ParsedSnapshot { saved, emulator })
+}
+
+/// Checks that `bytes` is an intact env snapshot of `game` (format, version, game, checksum),
+/// without an env to restore it into; [`AtariEnv::restore`] also checks that it fits the env.
+pub fn check_snapshot(game: Game, bytes: &[u8]) -> Result<()> {
+    parse_snapshot(game, bytes).map(|_| ())
 }
 
 /// One real Atari environment.
@@ -358,6 +457,80 @@ impl AtariEnv {
             Game::Kangaroo => self.ram[16] != 0,
             Game::Seaquest => self.ram[97] > 13,
         }
+    }
+
+    /// The env's complete state: the emulator's (its random generator, frame counter and last
+    /// action included) and every Rust-side part (episode counters, lives, the seeded flag, the
+    /// random generator of resets and modifications, the RAM copy, the frame stack and the
+    /// object detector's history). A fresh env of the same game and settings, whatever its
+    /// seed, continues exactly as this one after [`AtariEnv::restore`].
+    ///
+    /// The format starts with a version tag and the game's name and ends with a SHA-256 checksum.
+    pub fn snapshot(&self) -> Result<Vec<u8>> {
+        let saved = SavedEnv {
+            spec: self.spec.clone(),
+            mods: format!("{:?}", self.mods),
+            rng: self.rng.state(),
+            ram: self.ram.to_vec(),
+            episode_start: self.episode_start,
+            episode_steps: self.episode_steps,
+            episode_goals: self.episode_goals,
+            seeded: self.seeded,
+            stack: self.stack.as_ref().map(frames::FrameStack::observations),
+            lives: self.lives,
+            game_over: self.game_over,
+            detector: self.detector.save(),
+        };
+        let json = serde_json::to_vec(&saved).map_err(|e| Error::Snapshot(format!("cannot encode the env state: {e}")))?;
+        let emulator = self.emu.snapshot()?;
+        let mut out = Vec::with_capacity(SNAPSHOT_MAGIC.len() + 16 + json.len() + emulator.len() + 64);
+        out.extend_from_slice(SNAPSHOT_MAGIC);
+        out.extend_from_slice(self.game.rom().as_bytes());
+        out.push(b'\n');
+        out.extend_from_slice(&(json.len() as u64).to_le_bytes());
+        out.extend_from_slice(&json);
+        out.extend_from_slice(&(emulator.len() as u64).to_le_bytes());
+        out.extend_from_slice(&emulator);
+        let sum = digest(&out);
+        out.extend_from_slice(&sum);
+        Ok(out)
+    }
+
+    /// Restores a snapshot of [`AtariEnv::snapshot`]. A snapshot of another game, of an env with
+    /// other settings or modifications, or a corrupted or truncated one is refused with an
+    /// [`Error::Snapshot`] saying why, and the env is left unchanged.
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<()> {
+        let ParsedSnapshot { saved, emulator } = parse_snapshot(self.game, bytes)?;
+        if saved.spec != self.spec {
+            return Err(Error::Snapshot(format!("the snapshot was taken with other env settings ({:?}; this env: {:?})", saved.spec, self.spec)));
+        }
+        let mods = format!("{:?}", self.mods);
+        if saved.mods != mods {
+            return Err(Error::Snapshot(format!("the snapshot was taken with modifications {}, this env has {mods}", saved.mods)));
+        }
+        let mut stack = self.stack.clone();
+        match (&mut stack, saved.stack) {
+            (Some(stack), Some(obs)) => stack.set_observations(obs).map_err(Error::Snapshot)?,
+            (None, None) => {}
+            _ => return Err(Error::Snapshot("the snapshot's frame stack does not fit the env's frame settings".into())),
+        }
+        let mut detector = self.game.detector(self.spec.hud);
+        detector.load(&saved.detector)?;
+        let mut ram = [0u8; 128];
+        ram.copy_from_slice(&saved.ram);
+        // The emulator last: it is the only part that can fail after the checks.
+        self.emu.restore(emulator)?;
+        self.detector = detector;
+        self.stack = stack;
+        self.rng = SplitMix64::new(saved.rng);
+        self.ram = ram;
+        self.episode_start = saved.episode_start;
+        self.episode_steps = saved.episode_steps;
+        self.episode_goals = saved.episode_goals;
+        self.seeded = saved.seeded;
+        self.lives = saved.lives;
+        self.game_over = saved.game_over;
+        Ok(())
     }
 
     /// The current object slots (OCAtari's order).

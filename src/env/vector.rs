@@ -65,6 +65,123 @@ pub enum Workers {
     },
 }
 
+/// A snapshot of a vector env: the complete state of every env (see [`AtariEnv::snapshot`]) and
+/// its running episode statistics, in env order. [`VecEnv::restore`] on a vector env of the same
+/// game, settings and size continues exactly; [`VecEnvSnapshot::to_bytes`] gives the form a
+/// checkpoint file stores.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VecEnvSnapshot {
+    envs: Vec<SlotSnapshot>,
+}
+
+/// One env of a [`VecEnvSnapshot`].
+#[derive(Debug, Clone, PartialEq)]
+struct SlotSnapshot {
+    stats: EpisodeStats,
+    env: Vec<u8>,
+}
+
+/// The first bytes of a serialised vector env snapshot; the version is part of it.
+const VEC_SNAPSHOT_MAGIC: &[u8] = b"groundrl-vecenv-snapshot/1\n";
+
+/// Bytes of encoded episode statistics.
+const STATS_LEN: usize = 8 + 8 + 4 + 4;
+
+/// The most bytes one env snapshot may have (a guard against corrupted lengths).
+const MAX_ENV_SNAPSHOT: usize = 1 << 28;
+
+fn encode_stats(e: &EpisodeStats) -> [u8; STATS_LEN] {
+    let mut b = [0u8; STATS_LEN];
+    b[0..8].copy_from_slice(&e.reward.to_le_bytes());
+    b[8..16].copy_from_slice(&e.game_return.to_le_bytes());
+    b[16..20].copy_from_slice(&e.length.to_le_bytes());
+    b[20..24].copy_from_slice(&e.goals.to_le_bytes());
+    b
+}
+
+fn decode_stats(b: &[u8; STATS_LEN]) -> EpisodeStats {
+    let f64_at = |i: usize| f64::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3], b[i + 4], b[i + 5], b[i + 6], b[i + 7]]);
+    let u32_at = |i: usize| u32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    EpisodeStats { reward: f64_at(0), game_return: f64_at(8), length: u32_at(16), goals: u32_at(20) }
+}
+
+impl VecEnvSnapshot {
+    /// Number of envs in the snapshot.
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Whether the snapshot holds no env (never for one of [`VecEnv::snapshot`]).
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    /// The snapshot as bytes: a version tag, the env count (u64 LE), per env its episode
+    /// statistics, length (u64 LE) and env snapshot, then a SHA-256 checksum of all before.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = VEC_SNAPSHOT_MAGIC.to_vec();
+        out.extend_from_slice(&(self.envs.len() as u64).to_le_bytes());
+        for s in &self.envs {
+            out.extend_from_slice(&encode_stats(&s.stats));
+            out.extend_from_slice(&(s.env.len() as u64).to_le_bytes());
+            out.extend_from_slice(&s.env);
+        }
+        let sum = super::digest(&out);
+        out.extend_from_slice(&sum);
+        out
+    }
+
+    /// Reads the bytes of [`VecEnvSnapshot::to_bytes`]; anything else (another format or
+    /// version, a truncated or corrupted snapshot) is an [`Error::Snapshot`] saying so.
+    pub fn from_bytes(bytes: &[u8]) -> Result<VecEnvSnapshot> {
+        if !bytes.starts_with(VEC_SNAPSHOT_MAGIC) {
+            let msg = if bytes.starts_with(b"groundrl-vecenv-snapshot/") {
+                "a vector env snapshot of an unsupported version (this build reads version 1)"
+            } else {
+                "not a groundrl vector env snapshot"
+            };
+            return Err(Error::Snapshot(msg.into()));
+        }
+        if bytes.len() < VEC_SNAPSHOT_MAGIC.len() + 8 + 32 {
+            return Err(Error::Snapshot(format!("truncated vector env snapshot ({} bytes)", bytes.len())));
+        }
+        let (body, sum) = bytes.split_at(bytes.len() - 32);
+        let want = super::digest(body);
+        if want != sum {
+            return Err(Error::Snapshot(format!("vector env snapshot corrupted or truncated ({} bytes; the checksum does not match)", bytes.len())));
+        }
+        let mut rest = &body[VEC_SNAPSHOT_MAGIC.len()..];
+        let mut take = |n: usize, what: &str| -> Result<&[u8]> {
+            if rest.len() < n {
+                return Err(Error::Snapshot(format!("truncated vector env snapshot: {what} needs {n} bytes, {} left", rest.len())));
+            }
+            let (head, tail) = rest.split_at(n);
+            rest = tail;
+            Ok(head)
+        };
+        let len = |b: &[u8]| -> Result<usize> {
+            let n = u64::from_le_bytes(b.try_into().map_err(|_| Error::Snapshot("truncated length".into()))?);
+            usize::try_from(n).map_err(|_| Error::Snapshot(format!("impossible length {n}")))
+        };
+        let count = len(take(8, "the env count")?)?;
+        let mut envs = Vec::new();
+        for i in 0..count {
+            let stats: &[u8; STATS_LEN] = take(STATS_LEN, "episode statistics")?.try_into().map_err(|_| Error::Snapshot("truncated statistics".into()))?;
+            let stats = decode_stats(stats);
+            let n = len(take(8, "an env snapshot's length")?)?;
+            let env = take(n, &format!("env {i}'s snapshot"))?.to_vec();
+            envs.push(SlotSnapshot { stats, env });
+        }
+        if !rest.is_empty() {
+            return Err(Error::Snapshot(format!("{} unexpected bytes after the last env of the vector env snapshot", rest.len())));
+        }
+        if envs.is_empty() {
+            return Err(Error::Snapshot("the vector env snapshot holds no env".into()));
+        }
+        Ok(VecEnvSnapshot { envs })
+    }
+}
+
 /// The settings a worker needs, sent as its first line.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct WorkerInit {
@@ -112,6 +229,23 @@ impl Local {
             .collect()
     }
 
+    fn snapshot(&self) -> Result<Vec<SlotSnapshot>> {
+        self.slots.iter().map(|s| Ok(SlotSnapshot { stats: s.stats.clone(), env: s.env.snapshot()? })).collect()
+    }
+
+    /// Restores every env (one snapshot each, in order); on an error the envs before it are
+    /// restored, the others unchanged.
+    fn restore(&mut self, snaps: &[SlotSnapshot]) -> Result<()> {
+        if snaps.len() != self.slots.len() {
+            return Err(Error::Snapshot(format!("{} env snapshots for {} envs", snaps.len(), self.slots.len())));
+        }
+        for (slot, snap) in self.slots.iter_mut().zip(snaps) {
+            slot.env.restore(&snap.env)?;
+            slot.stats = snap.stats.clone();
+        }
+        Ok(())
+    }
+
     fn step(&mut self, actions: &[usize]) -> Result<Vec<EnvOutput>> {
         let layout = &self.layout;
         self.slots
@@ -144,6 +278,7 @@ struct Worker {
 /// N environments stepped together, with auto-reset. The first share of the envs runs in this
 /// process, the other shares in worker processes; all shares step at the same time.
 pub struct VecEnv {
+    game: Game,
     local: Local,
     workers: Vec<Worker>,
     n: usize,
@@ -153,6 +288,10 @@ pub struct VecEnv {
 
 const OP_RESET: u8 = 1;
 const OP_STEP: u8 = 2;
+/// Snapshot request: each env answers status 0, its statistics, the length (u32 LE) and bytes of its snapshot.
+const OP_SNAPSHOT: u8 = 3;
+/// Restore request: per env its statistics, length (u32 LE) and snapshot; one status answers.
+const OP_RESTORE: u8 = 4;
 
 impl VecEnv {
     /// `n` envs of `game`, env i seeded with `seed + i`.
@@ -184,7 +323,7 @@ impl VecEnv {
         }
         let local = Local::new(&init(share(0)))?;
         let frame_len = spec.frames.as_ref().map_or(0, |f| f.stack * f.size * f.size);
-        Ok(VecEnv { local, workers: procs, n, rows, frame_len })
+        Ok(VecEnv { game, local, workers: procs, n, rows, frame_len })
     }
 
     /// Number of envs.
@@ -223,6 +362,58 @@ impl VecEnv {
         let mut out = self.local.step(&actions[..self.local.slots.len()])?;
         self.collect(&mut out)?;
         Ok(out)
+    }
+
+    /// The complete state of all envs, those in worker processes included, and their running
+    /// episode statistics (take it between steps, e.g. at an update boundary).
+    pub fn snapshot(&mut self) -> Result<VecEnvSnapshot> {
+        for w in self.workers.iter_mut() {
+            send(w, &[OP_SNAPSHOT])?;
+        }
+        let mut envs = self.local.snapshot()?;
+        for w in self.workers.iter_mut() {
+            for _ in w.envs.clone() {
+                envs.push(read_slot_snapshot(w)?);
+            }
+        }
+        Ok(VecEnvSnapshot { envs })
+    }
+
+    /// Restores a snapshot of [`VecEnv::snapshot`] taken from a vector env of the same game,
+    /// settings and number of envs (worker count and seeds may differ): the following steps are
+    /// exactly those the snapshotted env would have taken. Every env snapshot is checked before
+    /// any env is touched; a snapshot of another size, game or settings is an [`Error::Snapshot`].
+    pub fn restore(&mut self, snapshot: &VecEnvSnapshot) -> Result<()> {
+        if snapshot.envs.len() != self.n {
+            return Err(Error::Snapshot(format!("the snapshot holds {} envs, this vector env has {}", snapshot.envs.len(), self.n)));
+        }
+        for (i, s) in snapshot.envs.iter().enumerate() {
+            super::check_snapshot(self.game, &s.env).map_err(|e| match e {
+                Error::Snapshot(m) => Error::Snapshot(format!("env {i}: {m}")),
+                other => other,
+            })?;
+            if s.env.len() > MAX_ENV_SNAPSHOT {
+                return Err(Error::Snapshot(format!("env {i}'s snapshot has {} bytes, more than the {MAX_ENV_SNAPSHOT} allowed", s.env.len())));
+            }
+        }
+        for w in self.workers.iter_mut() {
+            let mut msg = vec![OP_RESTORE];
+            for s in &snapshot.envs[w.envs.clone()] {
+                msg.extend_from_slice(&encode_stats(&s.stats));
+                msg.extend_from_slice(&(s.env.len() as u32).to_le_bytes());
+                msg.extend_from_slice(&s.env);
+            }
+            send(w, &msg)?;
+        }
+        let mut result = self.local.restore(&snapshot.envs[..self.local.slots.len()]);
+        // Every worker answers once; read all answers to stay in step, report the first error.
+        for w in self.workers.iter_mut() {
+            let r = read_status(w);
+            if result.is_ok() {
+                result = r;
+            }
+        }
+        result
     }
 
     /// Appends the workers' answers, in env order.
@@ -341,6 +532,48 @@ fn read_output(w: &mut Worker, rows: usize, frame_len: usize) -> Result<EnvOutpu
     Ok(EnvOutput { state, reward, terminated: flags & 1 != 0, truncated: flags & 2 != 0, goals, episode, frames })
 }
 
+fn read_slot_snapshot(w: &mut Worker) -> Result<SlotSnapshot> {
+    read_status(w)?;
+    let mut stats = [0u8; STATS_LEN];
+    read_exact(w, &mut stats)?;
+    let mut len = [0u8; 4];
+    read_exact(w, &mut len)?;
+    let len = u32::from_le_bytes(len) as usize;
+    if len > MAX_ENV_SNAPSHOT {
+        return Err(died(w, &format!("the worker's answer is corrupted (a snapshot of {len} bytes)")));
+    }
+    let mut env = vec![0u8; len];
+    read_exact(w, &mut env)?;
+    Ok(SlotSnapshot { stats: decode_stats(&stats), env })
+}
+
+fn write_slot_snapshot(out: &mut impl Write, s: &SlotSnapshot) -> std::io::Result<()> {
+    out.write_all(&[0])?;
+    out.write_all(&encode_stats(&s.stats))?;
+    out.write_all(&(s.env.len() as u32).to_le_bytes())?;
+    out.write_all(&s.env)
+}
+
+/// Reads the env snapshots of a restore request (the worker side).
+fn read_restore_request(input: &mut impl Read, n: usize) -> Result<Vec<SlotSnapshot>> {
+    let io = |e: std::io::Error| Error::Invalid(format!("worker pipe: {e}"));
+    (0..n)
+        .map(|_| {
+            let mut stats = [0u8; STATS_LEN];
+            input.read_exact(&mut stats).map_err(io)?;
+            let mut len = [0u8; 4];
+            input.read_exact(&mut len).map_err(io)?;
+            let len = u32::from_le_bytes(len) as usize;
+            if len > MAX_ENV_SNAPSHOT {
+                return Err(Error::Invalid(format!("worker: corrupted restore request (a snapshot of {len} bytes)")));
+            }
+            let mut env = vec![0u8; len];
+            input.read_exact(&mut env).map_err(io)?;
+            Ok(SlotSnapshot { stats: decode_stats(&stats), env })
+        })
+        .collect()
+}
+
 fn write_output(out: &mut impl Write, o: EnvOutput) -> std::io::Result<()> {
     out.write_all(&[0])?;
     out.write_all(&o.reward.to_le_bytes())?;
@@ -378,8 +611,9 @@ pub fn protocol_stdout() -> Result<std::fs::File> {
     }
 }
 
-/// The worker side: reads the init line, builds its envs, then serves reset/step requests on
-/// `input` until it closes. Errors are sent back as messages; only broken pipes end it.
+/// The worker side: reads the init line, builds its envs, then serves reset, step, snapshot and
+/// restore requests on `input` until it closes. Errors are sent back as messages; only broken
+/// pipes end it.
 pub fn worker_main(input: impl Read, output: impl Write) -> Result<()> {
     let mut input = BufReader::new(input);
     let mut output = BufWriter::new(output);
@@ -435,6 +669,32 @@ pub fn worker_main(input: impl Read, output: impl Write) -> Result<()> {
                         fail(&mut output, &e).map_err(io)?;
                         return Err(e);
                     }
+                }
+            }
+            OP_SNAPSHOT => match local.snapshot() {
+                Ok(snaps) => {
+                    for s in &snaps {
+                        write_slot_snapshot(&mut output, s).map_err(io)?;
+                    }
+                }
+                Err(e) => {
+                    fail(&mut output, &e).map_err(io)?;
+                    return Err(e);
+                }
+            },
+            OP_RESTORE => {
+                let snaps = match read_restore_request(&mut input, n) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        // The request cannot be framed any more: answer and stop.
+                        fail(&mut output, &e).map_err(io)?;
+                        return Err(e);
+                    }
+                };
+                // A refused snapshot is answered; the worker goes on serving.
+                match local.restore(&snaps) {
+                    Ok(()) => output.write_all(&[0]).map_err(io)?,
+                    Err(e) => fail(&mut output, &e).map_err(io)?,
                 }
             }
             other => return Err(Error::Invalid(format!("worker: unknown request {other}"))),

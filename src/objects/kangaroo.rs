@@ -4,7 +4,7 @@
 //! The slot list is fixed-length (40 slots, 43 with HUD) and is kept between detections, because
 //! the Child x and the Bell depend on earlier detections.
 
-use super::{Detector, EAST, GameObject, WEST};
+use super::{Detector, EAST, GameObject, SavedObject, WEST};
 
 /// Number of slots before the HUD slots.
 const BASE_SLOTS: usize = 40;
@@ -28,6 +28,19 @@ const SLOT_LIVES: usize = 42;
 
 /// Initial Child x after a reset (§3.1, §3.5).
 const CHILD_INITIAL_X: i32 = 78;
+
+/// The categories this detector reports (OCAtari's class names).
+pub const CATEGORIES: &[&str] =
+    &["Player", "Child", "Monkey", "FallingCoconut", "ThrownCoconut", "Fruit", "Bell", "Ladder", "Platform", "Score", "Time", "Lives"];
+
+/// The saved state of a Kangaroo detector.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Saved {
+    hud: bool,
+    slots: Vec<Option<SavedObject>>,
+    bell_gone: bool,
+}
 
 /// Slot count: 40 without HUD, 43 with.
 pub fn slot_count(hud: bool) -> usize {
@@ -377,11 +390,51 @@ impl Detector for Kangaroo {
     fn slots(&self) -> &[Option<GameObject>] {
         &self.slots
     }
+
+    fn save(&self) -> serde_json::Value {
+        let saved = Saved { hud: self.hud, slots: super::save_slots(&self.slots), bell_gone: self.bell_gone };
+        serde_json::to_value(saved).unwrap_or(serde_json::Value::Null)
+    }
+
+    fn load(&mut self, state: &serde_json::Value) -> crate::Result<()> {
+        let saved: Saved = super::decode_state("kangaroo", state)?;
+        if saved.hud != self.hud {
+            return Err(crate::Error::Snapshot(format!("the kangaroo detector state has hud {}, this env hud {}", saved.hud, self.hud)));
+        }
+        self.slots = super::load_slots(&saved.slots, CATEGORIES, slot_count(self.hud))?;
+        self.bell_gone = saved.bell_gone;
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn categories_list_every_reported_class() {
+        for c in crate::objects::category_literals(include_str!("kangaroo.rs")) {
+            assert!(CATEGORIES.contains(&c.as_str()), "{c} is missing from CATEGORIES");
+        }
+    }
+
+    #[test]
+    fn saved_state_round_trips_with_its_history() {
+        let mut ram = base_ram();
+        ram[41] = 128; // the bell is gone
+        let k = detected(&ram, true);
+        assert!(k.bell_gone);
+        let mut fresh = Kangaroo::new(true);
+        fresh.load(&k.save()).unwrap();
+        assert_eq!(fresh.slots(), k.slots());
+        assert!(fresh.bell_gone);
+        let err = Kangaroo::new(false).load(&k.save()).unwrap_err().to_string();
+        assert!(err.contains("hud true"), "{err}");
+        let mut bad = k.save();
+        bad["slots"][0]["category"] = "Monkee".into();
+        assert!(fresh.load(&bad).unwrap_err().to_string().contains("unknown category 'Monkee'"));
+        assert!(fresh.load(&serde_json::json!({"hud": true})).unwrap_err().to_string().contains("malformed kangaroo detector state"));
+    }
 
     /// A RAM image with every optional object absent, level 0, player on the bottom floor.
     fn base_ram() -> [u8; 128] {

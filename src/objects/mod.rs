@@ -37,6 +37,75 @@ pub trait Detector: Send {
     fn detect(&mut self, ram: &[u8; 128]);
     /// The current slots, in OCAtari's order (40/43 Kangaroo, 42/45 Seaquest for hud off/on).
     fn slots(&self) -> &[Option<GameObject>];
+    /// The detector's whole state (slots and history), for env snapshots.
+    fn save(&self) -> serde_json::Value;
+    /// Restores a state of [`Detector::save`] of the same game and HUD setting; anything else is
+    /// refused with the reason, leaving the detector unchanged.
+    fn load(&mut self, state: &serde_json::Value) -> crate::Result<()>;
+}
+
+/// A slot as a detector's saved state holds it (the category by name).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct SavedObject {
+    category: String,
+    x: i32,
+    y: i32,
+    w: i32,
+    h: i32,
+    orientation: Option<u8>,
+    value: Option<i32>,
+}
+
+/// The saved form of a slot list.
+pub(crate) fn save_slots(slots: &[Option<GameObject>]) -> Vec<Option<SavedObject>> {
+    slots
+        .iter()
+        .map(|s| {
+            s.as_ref().map(|o| SavedObject { category: o.category.to_string(), x: o.x, y: o.y, w: o.w, h: o.h, orientation: o.orientation, value: o.value })
+        })
+        .collect()
+}
+
+/// A slot list from its saved form: `len` slots, each category one of `known` (the game's).
+pub(crate) fn load_slots(saved: &[Option<SavedObject>], known: &[&'static str], len: usize) -> crate::Result<Vec<Option<GameObject>>> {
+    use crate::Error;
+    if saved.len() != len {
+        return Err(Error::Snapshot(format!("the detector state has {} slots, expected {len}", saved.len())));
+    }
+    saved
+        .iter()
+        .map(|s| {
+            let Some(o) = s else { return Ok(None) };
+            let category = known
+                .iter()
+                .copied()
+                .find(|c| *c == o.category)
+                .ok_or_else(|| Error::Snapshot(format!("the detector state holds an object of unknown category '{}'", o.category)))?;
+            Ok(Some(GameObject { category, x: o.x, y: o.y, w: o.w, h: o.h, orientation: o.orientation, value: o.value }))
+        })
+        .collect()
+}
+
+/// Decodes a detector's saved state (its serde form), naming the game on failure.
+pub(crate) fn decode_state<T: serde::de::DeserializeOwned>(game: &str, state: &serde_json::Value) -> crate::Result<T> {
+    T::deserialize(state).map_err(|e| crate::Error::Snapshot(format!("malformed {game} detector state: {e}")))
+}
+
+/// The string literals of the form `"Capitalised"` in the non-test code of a detector's source:
+/// its category names (the detectors' unit tests check them against their `CATEGORIES`).
+#[cfg(test)]
+pub(crate) fn category_literals(source: &str) -> Vec<String> {
+    let code = source.split("#[cfg(test)]").next().unwrap_or(source);
+    let mut out = Vec::new();
+    for line in code.lines().filter(|l| !l.trim_start().starts_with("//")) {
+        for (i, part) in line.split('"').enumerate() {
+            if i % 2 == 1 && part.starts_with(|c: char| c.is_ascii_uppercase()) && part.chars().all(|c| c.is_ascii_alphabetic()) {
+                out.push(part.to_string());
+            }
+        }
+    }
+    out
 }
 
 /// A game groundrl knows the objects of.

@@ -3,7 +3,7 @@
 //! list, because several slots (Player reappearance, stale Shark/Submarine and
 //! Diver/EnemyMissile slots, CollectedDiver positions) depend on it (§4.4).
 
-use super::{Detector, EAST, GameObject, WEST};
+use super::{Detector, EAST, GameObject, SavedObject, WEST};
 
 /// Slot index of the Player.
 const PLAYER: usize = 0;
@@ -34,6 +34,30 @@ const OXYGEN_DEPLETED: usize = 44;
 const BASE_SLOTS: usize = 42;
 /// Number of HUD slots appended when `hud` is on.
 const HUD_SLOTS: usize = 3;
+
+/// The categories this detector reports (OCAtari's class names).
+pub const CATEGORIES: &[&str] = &[
+    "Player",
+    "Shark",
+    "Submarine",
+    "Diver",
+    "EnemyMissile",
+    "SurfaceSubmarine",
+    "PlayerMissile",
+    "OxygenBar",
+    "CollectedDiver",
+    "PlayerScore",
+    "Lives",
+    "OxygenBarDepleted",
+];
+
+/// The saved state of a Seaquest detector.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Saved {
+    hud: bool,
+    slots: Vec<Option<SavedObject>>,
+}
 
 /// Slot count: 42 without HUD, 45 with.
 pub fn slot_count(hud: bool) -> usize {
@@ -317,11 +341,41 @@ impl Detector for Seaquest {
     fn slots(&self) -> &[Option<GameObject>] {
         &self.slots
     }
+
+    fn save(&self) -> serde_json::Value {
+        let saved = Saved { hud: self.hud, slots: super::save_slots(&self.slots) };
+        serde_json::to_value(saved).unwrap_or(serde_json::Value::Null)
+    }
+
+    fn load(&mut self, state: &serde_json::Value) -> crate::Result<()> {
+        let saved: Saved = super::decode_state("seaquest", state)?;
+        if saved.hud != self.hud {
+            return Err(crate::Error::Snapshot(format!("the seaquest detector state has hud {}, this env hud {}", saved.hud, self.hud)));
+        }
+        self.slots = super::load_slots(&saved.slots, CATEGORIES, slot_count(self.hud))?;
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn categories_list_every_reported_class() {
+        for c in crate::objects::category_literals(include_str!("seaquest.rs")) {
+            assert!(CATEGORIES.contains(&c.as_str()), "{c} is missing from CATEGORIES");
+        }
+    }
+
+    #[test]
+    fn saved_state_round_trips() {
+        let d = det(true, &base_ram());
+        let mut fresh = Seaquest::new(true);
+        fresh.load(&d.save()).unwrap();
+        assert_eq!(fresh.slots(), d.slots());
+        assert!(Seaquest::new(false).load(&d.save()).is_err(), "another HUD setting");
+    }
 
     /// A RAM with the player alive at the surface, full oxygen, nothing else present.
     fn base_ram() -> [u8; 128] {
