@@ -2,6 +2,9 @@
 
 Every function takes plain values and returns plain values or the ALEInterface object."""
 
+import random
+import re
+
 import ale_py
 import ale_py.roms
 import numpy as np
@@ -16,6 +19,55 @@ def check():
     return ale_py.__version__
 
 
+class Emu:
+    """An ALEInterface (its methods are passed through) that also knows the one part of the
+    emulator's state that the ALE's own state (cloneState) leaves out: the action sticky actions
+    repeat, the last one the ALE actually applied. It follows the ALE's random generator with a
+    copy (two draws per frame, player A's first: the action changes when the draw divided by
+    2^32 - 1 is at least the sticky probability); a reset makes it NOOP, as in the ALE."""
+
+    def __init__(self, ale, p):
+        self.ale = ale
+        self.p = float(p)
+        self.last = ale_py.Action.NOOP
+        self.rng = None  # the copy of the ALE's generator; None until the next frame syncs it
+
+    def __getattr__(self, name):
+        return getattr(self.ale, name)
+
+    def act(self, action):
+        if self.rng is None:
+            self.rng = _generator(self.ale.cloneState(include_rng=True).serialize())
+        draw = self.rng.getrandbits(32)
+        self.rng.getrandbits(32)  # player B's draw
+        if draw / 4294967295.0 >= self.p:
+            self.last = action
+        return self.ale.act(action)
+
+    def reset_game(self):
+        self.ale.reset_game()
+        self.last = ale_py.Action.NOOP
+        self.rng = None
+
+
+def _rng_words(state):
+    """The environment generator (mt19937: 624 words and the position) in a serialised ALE
+    state of cloneState(include_rng=True): the last run of 625 numbers."""
+    runs = re.findall(rb"(?:\d+ ){624}\d+", state)
+    if not runs:
+        raise ValueError("the ALE state holds no random generator")
+    words = [int(w) for w in runs[-1].split()]
+    if words[-1] > 624 or any(w >= 1 << 32 for w in words):
+        raise ValueError("the ALE state's random generator is malformed")
+    return tuple(words)
+
+
+def _generator(state):
+    g = random.Random()
+    g.setstate((3, _rng_words(state), None))
+    return g
+
+
 def make(repeat_action_probability, max_frames):
     """An ALE with frame skip 1 (groundrl repeats frames itself, to modify RAM before each)."""
     ale_py.ALEInterface.setLoggerMode(ale_py.LoggerMode.Error)
@@ -23,7 +75,7 @@ def make(repeat_action_probability, max_frames):
     ale.setFloat("repeat_action_probability", float(repeat_action_probability))
     ale.setInt("frame_skip", 1)
     ale.setInt("max_num_frames_per_episode", int(max_frames))
-    return ale
+    return Emu(ale, repeat_action_probability)
 
 
 def rom_path(game):
@@ -91,17 +143,49 @@ def frames(ale, action, n, first_writes, writes, screens):
     return int(reward), bool(ale.game_over(with_truncation=False)), bool(ale.game_truncated()), int(ale.lives()), ale.getRAM().tobytes(), shots
 
 
-def snapshot(ale):
-    """The complete ALE state, its random generator included (sticky actions draw from it), as
-    bytes; the episode and total frame counters are part of it."""
-    return bytes(ale.cloneState(include_rng=True).serialize())
+
+SNAPSHOT_TAG = b"groundrl-ale/1 "
 
 
-def restore(ale, state):
-    """Restores a state of `snapshot`. ale-py's own errors here are untranslated C++ exceptions,
-    so they are replaced by one that says what was wrong."""
+def snapshot(emu):
+    """The complete emulator state as bytes: a tag, the action sticky actions repeat, and the
+    ALE's state with its random generator (its episode frame counter included)."""
+    state = emu.ale.cloneState(include_rng=True).serialize()
+    if emu.rng is not None and emu.rng.getstate()[1] != _rng_words(state):
+        raise RuntimeError("groundrl's copy of the ALE's random generator fell out of step; the sticky action cannot be saved")
+    return SNAPSHOT_TAG + bytes([emu.last.value]) + bytes(state)
+
+
+def restore(emu, data):
+    """Restores a state of `snapshot`: the ALE's state, then the sticky action, which the ALE
+    keeps outside its state: it is set by emulating frames with it (the state is restored again
+    after them) until the generator's draws say that the ALE took it."""
+    data = bytes(data)
+    if not data.startswith(SNAPSHOT_TAG) or len(data) <= len(SNAPSHOT_TAG) + 1:
+        raise ValueError("not an emulator snapshot of groundrl")
+    last = ale_py.Action(data[len(SNAPSHOT_TAG)])
+    raw = data[len(SNAPSHOT_TAG) + 1:]
     try:
-        ale.restoreState(ale_py.ALEState(bytes(state)))
+        state = ale_py.ALEState(raw)
+        emu.ale.restoreState(state)
     except Exception as e:
-        raise ValueError(f"not a complete ALE state of the loaded ROM ({len(state)} bytes; ale-py: {e})") from None
+        raise ValueError(f"not a complete ALE state of the loaded ROM ({len(raw)} bytes; ale-py: {e})") from None
+    words = _rng_words(raw)
+    if last != emu.last:
+        if emu.p >= 1.0:
+            raise ValueError("with sticky probability 1 the ALE never changes its action")
+        if emu.p > 0.0:
+            emu.rng = None
+            emu.rng = random.Random()
+            emu.rng.setstate((3, words, None))
+            for _ in range(100000):
+                emu.act(last)
+                if emu.last == last:
+                    break
+            else:
+                raise RuntimeError("the ALE did not take the saved sticky action")
+            emu.ale.restoreState(state)
+    emu.last = last
+    emu.rng = random.Random()
+    emu.rng.setstate((3, words, None))
     return None

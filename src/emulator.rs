@@ -217,9 +217,10 @@ impl Emulator {
     }
 
     /// The complete emulator state as bytes: the ALE's machine state, its random generator
-    /// (sticky actions draw from it) and its episode frame counter (truncation at `max_frames`).
-    /// The glue keeps no other state (the write lists are only a cache of their Python form).
-    /// [`Emulator::restore`] on an emulator of the same ROM and settings continues exactly.
+    /// (sticky actions draw from it), its episode frame counter (truncation at `max_frames`),
+    /// and the action sticky actions repeat, which the ALE keeps outside its own state (the
+    /// glue follows it). [`Emulator::restore`] on an emulator of the same ROM and settings
+    /// continues exactly. The glue's write lists are only a cache and are not part of it.
     pub fn snapshot(&self) -> Result<Vec<u8>> {
         Python::attach(|py| {
             let g = glue(py)?;
@@ -232,6 +233,7 @@ impl Emulator {
     /// Restores a state of [`Emulator::snapshot`]. A state of another ROM or a truncated one is
     /// refused (the emulator is then unchanged); the ALE does not detect every corruption, so
     /// callers that read states from files protect them with a checksum (as the env layer does).
+    /// The screen is that of the next emulated frame: read it after an [`Emulator::act`].
     pub fn restore(&mut self, state: &[u8]) -> Result<()> {
         Python::attach(|py| {
             let g = glue(py)?;

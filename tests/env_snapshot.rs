@@ -21,7 +21,7 @@ fn actions(seed: u64, n: usize) -> Vec<usize> {
 /// caps small enough that episodes end inside the compared window.
 fn stage1(game: Game) -> EnvSpec {
     let (modifications, max_frames, max_episode_steps): (&[&str], u32, Option<u32>) = match game {
-        Game::Kangaroo => (&["disable_monkeys", "disable_coconut", "randomize_kangaroo_position"], 108_000, Some(9)),
+        Game::Kangaroo => (&["disable_monkeys", "disable_coconut", "randomize_kangaroo_position"], 108_000, Some(20)),
         // Seaquest ends its episodes by ALE's frame cap (16 frames per agent step).
         Game::Seaquest => (&["disable_enemies"], 300, None),
     };
@@ -38,7 +38,7 @@ fn stage1(game: Game) -> EnvSpec {
 
 /// Frames on (and the HUD), with BlendRL's reset wrappers that use the env's random generator.
 fn with_frames(game: Game) -> EnvSpec {
-    EnvSpec { frames: Some(FrameSpec::default()), hud: true, noop_max: 5, max_episode_steps: Some(6), ..stage1(game) }
+    EnvSpec { frames: Some(FrameSpec::default()), hud: true, noop_max: 5, max_episode_steps: Some(12), ..stage1(game) }
 }
 
 /// What one agent step of an env shows.
@@ -78,7 +78,8 @@ fn env_round_trip(game: Game, spec: &EnvSpec, before: usize, after: usize) {
     fresh.restore(&snap).unwrap();
     let (got, _) = drive(&mut fresh, &later);
     for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-        assert!(g == w, "{game:?}: output {i} after the restore differs: {:?} vs {:?}", g.0, w.0);
+        let same = (g.0 == w.0, g.1 == w.1, g.2 == w.2, g.3 == w.3);
+        assert!(g == w, "{game:?}: output {i} after the restore differs (same step result, objects, RAM, frames: {same:?}): {:?} vs {:?}", g.0, w.0);
     }
     assert_eq!(got.len(), want.len());
     // The snapshot itself is reproduced: restoring into the first env and stepping again.
@@ -121,16 +122,47 @@ fn emulator_restore_reproduces_sticky_actions_and_the_frame_cap() {
     }
 }
 
+/// The ALE keeps the action sticky actions repeat outside its own state: snapshots taken after
+/// single frames (a quarter of them right after a frame that kept the previous action) must
+/// still carry it.
 #[test]
-fn env_restore_continues_exactly_in_stage1_settings() {
+fn emulator_snapshots_carry_the_sticky_action() {
+    let settings = EmulatorSettings { repeat_action_probability: 0.25, max_frames: 100_000, ..Default::default() };
+    let mut e = Emulator::new("seaquest", &settings, 11).unwrap();
+    let mut other = Emulator::new("seaquest", &settings, 12).unwrap();
+    let acts = actions(6, 60 * 13);
+    for _ in 0..60 {
+        e.act(0).unwrap();
+    }
+    for (k, chunk) in acts.chunks(13).enumerate() {
+        // A new action each frame, so that a repeated one shows.
+        e.act(chunk[0]).unwrap();
+        let snap = e.snapshot().unwrap();
+        let run = |x: &mut Emulator| chunk[1..].iter().map(|&a| (x.act(a).unwrap(), x.ram().unwrap())).collect::<Vec<_>>();
+        let want = run(&mut e);
+        other.restore(&snap).unwrap();
+        assert!(run(&mut other) == want, "snapshot {k}: the restored emulator repeats another action");
+    }
+}
+
+#[test]
+fn kangaroo_env_restore_continues_exactly_in_stage1_settings() {
     env_round_trip(Game::Kangaroo, &stage1(Game::Kangaroo), 13, 30);
+}
+
+#[test]
+fn seaquest_env_restore_continues_exactly_in_stage1_settings() {
     env_round_trip(Game::Seaquest, &stage1(Game::Seaquest), 13, 30);
 }
 
 #[test]
-fn env_restore_continues_exactly_with_frames() {
-    env_round_trip(Game::Kangaroo, &with_frames(Game::Kangaroo), 8, 14);
-    env_round_trip(Game::Seaquest, &with_frames(Game::Seaquest), 8, 14);
+fn kangaroo_env_restore_continues_exactly_with_frames() {
+    env_round_trip(Game::Kangaroo, &with_frames(Game::Kangaroo), 8, 24);
+}
+
+#[test]
+fn seaquest_env_restore_continues_exactly_with_frames() {
+    env_round_trip(Game::Seaquest, &with_frames(Game::Seaquest), 8, 24);
 }
 
 #[test]
@@ -172,7 +204,7 @@ fn bad_env_snapshots_are_refused_and_leave_the_env_unchanged() {
 }
 
 fn vec_spec() -> EnvSpec {
-    EnvSpec { max_episode_steps: Some(6), ..stage1(Game::Kangaroo) }
+    stage1(Game::Kangaroo)
 }
 
 fn vec_env(game: Game, spec: &EnvSpec, n: usize, seed: u64, workers: &Workers) -> VecEnv {
@@ -185,12 +217,12 @@ fn vec_drive(v: &mut VecEnv, steps: usize, seed: u64) -> Vec<Vec<EnvOutput>> {
     (0..steps).map(|_| v.step(&(0..v.len()).map(|_| (rng.next_u64() % 18) as usize).collect::<Vec<_>>()).unwrap()).collect()
 }
 
-fn vec_round_trip(game: Game, spec: &EnvSpec, steps: usize) {
+fn vec_round_trip(game: Game, spec: &EnvSpec, before: usize, steps: usize) {
     let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_groundrl"));
     let procs = Workers::Processes { count: 2, exe };
     let mut v = vec_env(game, spec, 3, 10, &procs);
     v.reset().unwrap();
-    vec_drive(&mut v, 5, 1);
+    vec_drive(&mut v, before, 1);
     let bytes = v.snapshot().unwrap().to_bytes();
     let want = vec_drive(&mut v, steps, 2);
     let episodes: usize = want.iter().flatten().filter(|o| o.episode.is_some()).count();
@@ -212,9 +244,13 @@ fn vec_round_trip(game: Game, spec: &EnvSpec, steps: usize) {
 }
 
 #[test]
-fn vector_env_restore_continues_exactly_across_workers() {
-    vec_round_trip(Game::Kangaroo, &vec_spec(), 14);
-    vec_round_trip(Game::Seaquest, &with_frames(Game::Seaquest), 10);
+fn kangaroo_vector_env_restore_continues_exactly_across_workers() {
+    vec_round_trip(Game::Kangaroo, &stage1(Game::Kangaroo), 13, 30);
+}
+
+#[test]
+fn seaquest_vector_env_restore_continues_exactly_across_workers_with_frames() {
+    vec_round_trip(Game::Seaquest, &with_frames(Game::Seaquest), 5, 24);
 }
 
 #[test]
@@ -243,7 +279,7 @@ fn bad_vector_env_snapshots_are_refused() {
     let err = sea.restore(&snap).unwrap_err().to_string();
     assert!(err.contains("env 0") && err.contains("is of kangaroo"), "{err}");
     // Settings are checked by each env, the worker's included; the workers keep serving.
-    let mut other = vec_env(Game::Kangaroo, &EnvSpec { max_episode_steps: Some(7), ..spec.clone() }, 2, 0, &procs);
+    let mut other = vec_env(Game::Kangaroo, &EnvSpec { max_episode_steps: Some(21), ..spec.clone() }, 2, 0, &procs);
     other.reset().unwrap();
     let err = other.restore(&snap).unwrap_err().to_string();
     assert!(err.contains("other env settings"), "{err}");
