@@ -15,6 +15,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 
 const FORMAT: &str = "groundrl-checkpoint-1";
+const BLOB: &str = "blob";
 
 /// What a config fixes about the parameters: compared on load.
 fn fingerprint(config: &Config) -> BTreeMap<String, String> {
@@ -36,7 +37,21 @@ fn hex(bytes: &[u8]) -> String {
 
 /// Saves the parameter groups `groups` (name → parameters) with the config and extra metadata.
 pub fn save(path: &Path, config: &Config, groups: &[(&str, &VarMap)], extra: &BTreeMap<String, String>) -> Result<()> {
+    save_with_blobs(path, config, groups, extra, &[])
+}
+
+/// As [`save`], also storing named byte blobs (e.g. the environments' state) as `blob/NAME`.
+pub fn save_with_blobs(
+    path: &Path,
+    config: &Config,
+    groups: &[(&str, &VarMap)],
+    extra: &BTreeMap<String, String>,
+    blobs: &[(&str, &[u8])],
+) -> Result<()> {
     let mut tensors: Vec<(String, Tensor)> = Vec::new();
+    for (name, bytes) in blobs {
+        tensors.push((format!("{BLOB}/{name}"), Tensor::from_slice(bytes, bytes.len(), &candle_core::Device::Cpu)?));
+    }
     for (group, map) in groups {
         let data = map.data().lock().map_err(|_| Error::Invalid("parameter map poisoned".into()))?;
         for (name, var) in data.iter() {
@@ -69,6 +84,8 @@ pub struct Loaded {
     pub config_yaml: String,
     /// Extra metadata given to [`save`].
     pub extra: BTreeMap<String, String>,
+    /// Byte blobs given to [`save_with_blobs`].
+    pub blobs: BTreeMap<String, Vec<u8>>,
 }
 
 /// Loads a checkpoint into the parameter groups `groups`, after checking that it matches
@@ -119,5 +136,14 @@ pub fn load(path: &Path, config: &Config, groups: &[(&str, &VarMap)], device: &D
         return Err(err(format!("has parameter '{extra}' that the config does not define")));
     }
     let extra = meta.iter().filter_map(|(k, v)| k.strip_prefix("extra.").map(|k| (k.to_string(), v.clone()))).collect();
-    Ok(Loaded { config_yaml: meta.get("config").cloned().unwrap_or_default(), extra })
+    let mut blobs = BTreeMap::new();
+    for (name, view) in st.tensors() {
+        if let Some(blob) = name.strip_prefix(&format!("{BLOB}/")) {
+            if view.dtype() != safetensors::Dtype::U8 {
+                return Err(err(format!("blob '{blob}' is not a byte tensor")));
+            }
+            blobs.insert(blob.to_string(), view.data().to_vec());
+        }
+    }
+    Ok(Loaded { config_yaml: meta.get("config").cloned().unwrap_or_default(), extra, blobs })
 }

@@ -21,8 +21,10 @@ use crate::rng::SplitMix64;
 use modifications::Modification;
 
 /// How rewards are given (Section 5.1.3).
+///
+/// In YAML: `reward: game` or `reward: { shaped: { goal: 20, points: 1 } }`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
+#[serde(try_from = "RawReward", into = "RawReward")]
 pub enum RewardMode {
     /// The game's score difference.
     Game,
@@ -34,6 +36,41 @@ pub enum RewardMode {
         /// Reward for a step with other in-game points.
         points: f64,
     },
+}
+
+/// The YAML forms of [`RewardMode`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+enum RawReward {
+    Name(String),
+    Shaped { shaped: ShapedReward },
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ShapedReward {
+    goal: f64,
+    points: f64,
+}
+
+impl TryFrom<RawReward> for RewardMode {
+    type Error = String;
+    fn try_from(raw: RawReward) -> std::result::Result<Self, String> {
+        match raw {
+            RawReward::Name(n) if n == "game" => Ok(RewardMode::Game),
+            RawReward::Name(n) => Err(format!("unknown reward '{n}'; expected game or {{shaped: {{goal: G, points: P}}}}")),
+            RawReward::Shaped { shaped } => Ok(RewardMode::Shaped { goal: shaped.goal, points: shaped.points }),
+        }
+    }
+}
+
+impl From<RewardMode> for RawReward {
+    fn from(r: RewardMode) -> RawReward {
+        match r {
+            RewardMode::Game => RawReward::Name("game".into()),
+            RewardMode::Shaped { goal, points } => RawReward::Shaped { shaped: ShapedReward { goal, points } },
+        }
+    }
 }
 
 /// Settings of one environment.
