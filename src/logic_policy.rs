@@ -175,18 +175,35 @@ impl LogicModule {
         &self.outputs
     }
 
-    /// The parameters PPO may train: learned valuations, and the weights when learnable.
+    /// The parameters PPO may train, in a fixed order (by name): learned valuations, and the
+    /// weights when learnable.
     pub fn trainable_vars(&self) -> Vec<Var> {
-        let mut vars = self.valuations.varmap().all_vars();
-        if self.learnable_weights {
-            vars.push(self.weights.clone());
-        }
+        let mut vars = sorted_vars(self.valuations.varmap());
+        vars.extend(self.trainable_weights());
         vars
+    }
+
+    /// The clause weights when they are learnable.
+    pub fn trainable_weights(&self) -> Option<Var> {
+        self.learnable_weights.then(|| self.weights.clone())
     }
 
     /// The parameter groups of this module, by name: `valuations` and `weights`.
     pub fn groups(&self) -> [(&'static str, &VarMap); 2] {
         [("valuations", self.valuations.varmap()), ("weights", &self.weight_map)]
+    }
+}
+
+/// The variables of a parameter group ordered by name, so that optimizer state and summation
+/// orders are the same in every process (a `VarMap` is a hash map).
+pub fn sorted_vars(map: &VarMap) -> Vec<Var> {
+    match map.data().lock() {
+        Ok(data) => {
+            let mut entries: Vec<(&String, &Var)> = data.iter().collect();
+            entries.sort_by(|a, b| a.0.cmp(b.0));
+            entries.into_iter().map(|(_, v)| v.clone()).collect()
+        }
+        Err(_) => Vec::new(),
     }
 }
 
