@@ -46,3 +46,28 @@ aligner:
     right_of_ladder: { primitive: right_of }
     close_by_monkey: { primitive: close_by }     # boxes at most 24 points apart (the player's height)
     close_by_throwncoconut: { primitive: close_by }
+# PPO (Section 5.1.2; blendrl.md §6 where the thesis is silent). 32 envs × 128 steps, 4 minibatches.
+ppo: { envs: 32, steps: 128, minibatches: 4, epochs: 10, gamma: 0.99, gae_lambda: 0.95, clip: 0.1, vf_coef: 0.5, ent_coef: 0.01, blend_ent_coef: 0.01, max_grad_norm: 0.5, lr: 2.5e-4, seed: 0 }
+# The two stages of Section 5.1.3. In both, falling coconuts are off, the first level repeats
+# and each episode starts on the middle or upper floor at random.
+stage1:
+  actor: logic                  # β fixed at 0: no neural forward or backward
+  total_steps: 10000000
+  env:
+    modifications: [disable_monkeys, disable_thrown_coconut, disable_coconut, change_level_0, randomize_kangaroo_position]
+    reward: { shaped: { goal: 1.0, points: 0.0 } }    # goal-only: reaching the child
+    max_episode_steps: 3000
+    action_repeat: 4
+  freeze: []
+stage2:
+  actor: hybrid
+  total_steps: 60000000
+  env:
+    modifications: [disable_coconut, change_level_0, randomize_kangaroo_position]
+    reward: { shaped: { goal: 20.0, points: 1.0 } }
+    frames: {}                  # 84×84 gray, max-pool, stack of 4
+    noop_max: 30
+    fire_reset: true
+    episodic_life: true
+  freeze: [valuations, logic_actor]   # the stage-1 logic actor, frozen
+  load: [valuations, logic_actor]     # from the run given by --from

@@ -50,3 +50,26 @@ aligner:
     # 48 points between centres of BlendRL's valuation), not the default one object length (16).
     close_by_enemy: { primitive: close_by, distance: 36 }
     close_by_missile: { primitive: close_by, distance: 36 }
+# PPO (Section 5.1.2; blendrl.md §6 where the thesis is silent). 32 envs × 128 steps, 4 minibatches.
+ppo: { envs: 32, steps: 128, minibatches: 4, epochs: 10, gamma: 0.99, gae_lambda: 0.95, clip: 0.1, vf_coef: 0.5, ent_coef: 0.01, blend_ent_coef: 0.01, max_grad_norm: 0.5, lr: 2.5e-4, seed: 0 }
+# The two stages of Section 5.1.3.
+stage1:
+  actor: logic                  # β fixed at 0: no neural forward or backward
+  total_steps: 10000000
+  env:
+    modifications: [disable_enemies]                  # sharks, submarines and their torpedoes
+    reward: { shaped: { goal: 1.0, points: 0.0 } }    # goal-only: surfacing with six divers
+    max_episode_steps: 3000
+    action_repeat: 4
+  freeze: []
+stage2:
+  actor: hybrid
+  total_steps: 60000000
+  env:
+    reward: { shaped: { goal: 20.0, points: 1.0 } }
+    frames: {}
+    noop_max: 30
+    fire_reset: true
+    episodic_life: true
+  freeze: [valuations, logic_actor]
+  load: [valuations, logic_actor]

@@ -16,6 +16,8 @@ use crate::error::{Error, Result};
 use crate::fuzzy::{TConorm, TNorm};
 use crate::layout::{CategorySpec, ObjectLayout};
 use crate::logic::{self, Program, ProgramKind, ALE_ACTIONS};
+use crate::ppo::PpoSpec;
+use crate::train::StageSpec;
 use crate::proxy::ProxiesSpec;
 use crate::valuation::{ValuationKind, KNOWN_EXACT, KNOWN_HANDCRAFTED};
 
@@ -249,6 +251,15 @@ pub struct GameConfig {
     /// Concept aligner settings.
     #[serde(default)]
     pub aligner: AlignerSpec,
+    /// PPO settings (Section 5.1.2; blendrl.md §6 where the thesis is silent).
+    #[serde(default)]
+    pub ppo: PpoSpec,
+    /// The first training stage (Section 5.1.3): the logic policy alone.
+    #[serde(default = "StageSpec::stage1")]
+    pub stage1: StageSpec,
+    /// The second training stage: the neural policy and the blender.
+    #[serde(default = "StageSpec::stage2")]
+    pub stage2: StageSpec,
 }
 
 /// Where a config's relative paths are resolved.
@@ -319,6 +330,28 @@ impl Config {
         }
     }
 
+    /// Loads a config by path or built-in name, after applying `--set key=value` overrides
+    /// (dotted keys into the YAML, values in YAML syntax: `stage1.total_steps=100000`).
+    pub fn load_with_overrides(name_or_path: &str, overrides: &[String]) -> Result<Config> {
+        let path = Path::new(name_or_path);
+        let (file, text, origin) = if path.exists() || name_or_path.contains('/') || name_or_path.ends_with(".yaml") {
+            let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+            let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+            (path.display().to_string(), text, Origin::Dir(dir))
+        } else {
+            let rel = format!("{name_or_path}.yaml");
+            let text = builtin_file(&rel).ok_or_else(|| {
+                Error::Invalid(format!("no built-in config '{name_or_path}'; built-in configs: kangaroo, seaquest"))
+            })?;
+            (format!("builtin:{rel}"), text.to_string(), Origin::Builtin)
+        };
+        if overrides.is_empty() {
+            return Self::from_yaml(&file, &text, origin);
+        }
+        let text = apply_overrides(&file, &text, overrides)?;
+        Self::from_yaml(&file, &text, origin)
+    }
+
     /// Parses and checks a config from YAML text.
     pub fn from_yaml(file: &str, text: &str, origin: Origin) -> Result<Config> {
         let spec: GameConfig = parse_yaml(file, text)?;
@@ -357,6 +390,9 @@ impl Config {
         if spec.valuation_mlp.hidden.contains(&0) {
             return Err(Error::config(file, "valuation_mlp.hidden", "layer widths must be positive"));
         }
+        spec.ppo.check(file)?;
+        spec.stage1.check(file, "stage1")?;
+        spec.stage2.check(file, "stage2")?;
         let env = layout.type_env();
         let policy_kind = ProgramKind::Policy { actions: ALE_ACTIONS.iter().map(|s| s.to_string()).collect() };
         let (pfile, ptext) = read_relative(file, &origin, "programs.policy", &spec.programs.policy)?;
@@ -429,10 +465,42 @@ impl Config {
         read_relative(&self.file, &self.origin, field, rel)
     }
 
+    /// The game of this config.
+    pub fn game(&self) -> Result<crate::objects::Game> {
+        crate::objects::Game::from_name(&self.spec.game)
+            .ok_or_else(|| Error::config(&self.file, "game", format!("unknown game '{}'; expected kangaroo or seaquest", self.spec.game)))
+    }
+
     /// The config as YAML (saved beside runs and inside checkpoints).
     pub fn to_yaml(&self) -> Result<String> {
         to_yaml(&self.spec)
     }
+}
+
+/// Applies `key.path=value` overrides to a YAML document; returns the new document.
+pub fn apply_overrides(file: &str, text: &str, overrides: &[String]) -> Result<String> {
+    let bad = |o: &str, m: &str| Error::config(file, o.split('=').next().unwrap_or(o), format!("--set {o}: {m}"));
+    let mut doc: serde_yaml::Value = parse_yaml(file, text)?;
+    for o in overrides {
+        let (key, value) = o.split_once('=').ok_or_else(|| bad(o, "expected KEY=VALUE"))?;
+        let value: serde_yaml::Value = serde_yaml::from_str(value).map_err(|e| bad(o, &format!("the value is not YAML: {e}")))?;
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(bad(o, "empty key segment"));
+        }
+        let mut node = &mut doc;
+        for part in &parts[..parts.len() - 1] {
+            let map = node.as_mapping_mut().ok_or_else(|| bad(o, &format!("'{part}' is inside a value that is not a mapping")))?;
+            let k = serde_yaml::Value::String((*part).to_string());
+            if !map.contains_key(&k) {
+                map.insert(k.clone(), serde_yaml::Value::Mapping(Default::default()));
+            }
+            node = map.get_mut(&k).ok_or_else(|| bad(o, "cannot descend"))?;
+        }
+        let map = node.as_mapping_mut().ok_or_else(|| bad(o, "the parent is not a mapping"))?;
+        map.insert(serde_yaml::Value::String(parts[parts.len() - 1].to_string()), value);
+    }
+    to_yaml(&doc)
 }
 
 /// Text of a built-in file, by path relative to `configs/`.

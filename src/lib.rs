@@ -5,10 +5,12 @@
 //! functions by the concept aligner (Eq. 4.7–4.9). Data flows one way: objects → valuations →
 //! reasoning → policy.
 
+pub mod agent;
 pub mod aligner;
 pub mod checkpoint;
 pub mod emulator;
 pub mod env;
+pub mod eval;
 pub mod config;
 pub mod error;
 pub mod fuzzy;
@@ -18,10 +20,12 @@ pub mod layout;
 pub mod logic;
 pub mod objects;
 pub mod logic_policy;
+pub mod ppo;
 pub mod provision;
 pub mod proxy;
 pub mod reasoning;
 pub mod rng;
+pub mod train;
 pub mod valuation;
 
 pub use error::{Error, Result};

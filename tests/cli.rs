@@ -116,3 +116,42 @@ fn a_broken_python_side_says_what_to_run() {
     let err = run(dir.path());
     assert!(err.contains("No module named 'ale_py'") && err.contains("bin/pip install ale-py==0.12.1"), "{err}");
 }
+
+#[test]
+fn eval_json_reports_tables_5_4_fields() {
+    // BlendRL's hand-crafted valuations, untrained, in the stage-1 setting with short episodes.
+    let (ok, out, err) = groundrl(&[
+        "eval", "--config", "kangaroo", "--valuation", "handcrafted", "--stage", "1", "--episodes", "3", "--envs", "2",
+        "--seed", "5", "--set", "stage1.env.max_episode_steps=60", "--json",
+    ]);
+    assert!(ok, "{err}");
+    let last = out.lines().last().unwrap_or_default();
+    let v: serde_json::Value = serde_json::from_str(last).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {out}"));
+    assert_eq!(v["episodes"], 3);
+    for key in ["return_mean", "return_std", "goals_mean", "goals_std", "logic_share", "length_mean"] {
+        assert!(v[key].is_number(), "{key} missing: {last}");
+    }
+    assert_eq!(v["logic_share"], 1.0, "stage 1 acts with the logic policy alone");
+    assert_eq!(v["length_mean"], 60.0, "every episode is cut at the cap: {last}");
+    assert_eq!(v["per_episode"].as_array().map(Vec::len), Some(3));
+    // Same seed, same evaluation.
+    let (_, again, _) = groundrl(&[
+        "eval", "--config", "kangaroo", "--valuation", "handcrafted", "--stage", "1", "--episodes", "3", "--envs", "2",
+        "--seed", "5", "--set", "stage1.env.max_episode_steps=60", "--json",
+    ]);
+    assert_eq!(again.lines().last(), Some(last));
+}
+
+#[test]
+fn train_and_eval_reject_bad_input_naming_it() {
+    let (ok, _, err) = groundrl(&["train", "--config", "kangaroo", "--headless", "--set", "ppo.envs=0", "--out", "/nonexistent/x"]);
+    assert!(!ok && err.contains("ppo.envs"), "{err}");
+    let (ok, _, err) = groundrl(&["train", "--config", "kangaroo", "--headless", "--set", "ppo.nonsense=1", "--out", "/nonexistent/x"]);
+    assert!(!ok && err.contains("ppo") && err.contains("nonsense"), "{err}");
+    let (ok, _, err) = groundrl(&["train", "--config", "kangaroo", "--headless", "--set", "stage1.total_steps", "--out", "/nonexistent/x"]);
+    assert!(!ok && err.contains("expected KEY=VALUE"), "{err}");
+    let (ok, _, err) = groundrl(&["eval", "--run", "/nonexistent/run"]);
+    assert!(!ok && err.contains("/nonexistent/run"), "{err}");
+    let (ok, _, err) = groundrl(&["eval", "--config", "kangaroo", "--valuation", "magic"]);
+    assert!(!ok && err.contains("unknown valuation 'magic'"), "{err}");
+}

@@ -24,6 +24,10 @@ enum Command {
         #[command(subcommand)]
         command: LogicCommand,
     },
+    /// Train a stage of the two-stage pipeline (Section 5.1.3) into a run folder.
+    Train(TrainArgs),
+    /// Evaluate an agent: mean ± std of return and goals per episode (Tables 5.4, 5.5).
+    Eval(EvalArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -42,6 +46,68 @@ enum Command {
         #[arg(long)]
         hud: bool,
     },
+}
+
+#[derive(clap::Args)]
+struct TrainArgs {
+    /// Game config: a YAML file or a built-in name (kangaroo, seaquest).
+    #[arg(long, default_value = "kangaroo")]
+    config: String,
+    /// Training stage: 1 (logic policy and its valuations) or 2 (neural policy and blender).
+    #[arg(long, default_value_t = 1)]
+    stage: u8,
+    /// Agent steps of the stage (overrides stageN.total_steps).
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Run folder (default: runs/GAME-stageN-SEED-TIME).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the run in --out from its last checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// The stage-1 run whose logic actor and valuations stage 2 loads.
+    #[arg(long)]
+    from: Option<PathBuf>,
+    /// Progress line instead of the terminal UI.
+    #[arg(long)]
+    headless: bool,
+    /// Config overrides, KEY=VALUE with dotted keys (e.g. --set ppo.envs=8).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    /// A run folder (its config and latest checkpoint).
+    #[arg(long, conflicts_with_all = ["config", "valuation"])]
+    run: Option<PathBuf>,
+    /// Game config, with --valuation: an untrained agent with replaced valuations.
+    #[arg(long)]
+    config: Option<String>,
+    /// With --config: handcrafted (BlendRL's valuation functions) or learned.
+    #[arg(long)]
+    valuation: Option<String>,
+    /// The stage whose environment and actor are used.
+    #[arg(long, default_value_t = 1)]
+    stage: u8,
+    /// Episodes to run.
+    #[arg(long, default_value_t = 20)]
+    episodes: usize,
+    /// Seed of envs and action sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Envs stepped together.
+    #[arg(long, default_value_t = 8)]
+    envs: usize,
+    /// Processes stepping envs, this one included.
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// Config overrides, KEY=VALUE (with --config).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Print one JSON object on the last line.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Subcommand)]
@@ -118,6 +184,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Train(args) => train(args),
+        Command::Eval(args) => eval(args),
         Command::EnvWorker => {
             let out = groundrl::env::vector::protocol_stdout()?;
             Ok(groundrl::env::vector::worker_main(std::io::stdin().lock(), out)?)
@@ -145,4 +213,116 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+extern "C" fn on_sigint(_: libc::c_int) {
+    INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
+    // A second Ctrl-C ends the process at once.
+    // SAFETY: restoring the default disposition is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_DFL);
+    }
+}
+
+fn train(args: TrainArgs) -> anyhow::Result<()> {
+    use groundrl::train::{spawn, Event, RunInfo, TrainOptions};
+    let mut overrides = args.set.clone();
+    if let Some(steps) = args.steps {
+        overrides.push(format!("stage{}.total_steps={steps}", args.stage));
+    }
+    let config = Config::load_with_overrides(&args.config, &overrides).with_context(|| format!("loading config '{}'", args.config))?;
+    let out = match (&args.out, args.resume) {
+        (Some(out), _) => out.clone(),
+        (None, true) => anyhow::bail!("--resume needs --out RUN_FOLDER"),
+        (None, false) => {
+            let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+            PathBuf::from(format!("runs/{}-stage{}-seed{}-{secs}", config.spec.game, args.stage, config.spec.ppo.seed))
+        }
+    };
+    if !args.headless {
+        tracing::warn!("the terminal UI is not built yet (issue 7); showing the headless progress line");
+    }
+    let info = RunInfo { config: args.config.clone(), overrides, stage: args.stage, from: args.from.clone() };
+    let opts = TrainOptions { info, out: out.clone(), resume: args.resume, worker_exe: Some(std::env::current_exe()?) };
+    // SAFETY: installing a handler that only stores to an atomic.
+    unsafe {
+        libc::signal(libc::SIGINT, on_sigint as *const () as libc::sighandler_t);
+    }
+    let handle = spawn(&opts, None)?;
+    eprintln!(
+        "training {} stage {} into {} (update {} of {}); Ctrl-C stops after the current update with a checkpoint",
+        config.spec.game, args.stage, handle.out.display(), handle.first_update, handle.total_updates
+    );
+    let mut stopping = false;
+    loop {
+        if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) && !stopping {
+            stopping = true;
+            eprintln!("\nstopping after the current update ...");
+            handle.stop();
+        }
+        match handle.next_event(std::time::Duration::from_millis(200)) {
+            Some(Event::Update(m)) => eprint!("\r{}", progress_line(&m, handle.total_updates)),
+            Some(Event::Checkpoint(p)) => tracing::debug!("checkpoint {}", p.display()),
+            Some(Event::Finished) => break,
+            Some(Event::Failed(e)) => {
+                eprintln!();
+                anyhow::bail!("training failed: {e}");
+            }
+            Some(Event::Paused | Event::Resumed) | None => {}
+        }
+    }
+    eprintln!();
+    handle.join()?;
+    eprintln!("run folder: {} (continue with: groundrl train --resume --out {})", out.display(), out.display());
+    Ok(())
+}
+
+/// The headless progress line of one update.
+fn progress_line(m: &groundrl::train::Metrics, total: usize) -> String {
+    let f = |k: &str| m.get(k).and_then(|v| v.as_f64());
+    let opt = |k: &str, digits: usize| f(k).map_or("–".to_string(), |v| format!("{v:.digits$}"));
+    let update = m.get("update").and_then(|v| v.as_u64()).unwrap_or(0) as usize;
+    let width = 24;
+    let filled = (update * width / total.max(1)).min(width);
+    format!(
+        "[{}{}] {update}/{total} | {} steps | {} SPS | return {} | goals {} | L_CA {} (c {})   ",
+        "#".repeat(filled),
+        ".".repeat(width - filled),
+        m.get("global_step").and_then(|v| v.as_u64()).unwrap_or(0),
+        opt("charts/SPS", 0),
+        opt("charts/episodic_return", 1),
+        opt("charts/goals", 2),
+        opt("losses/concept_alignment", 4),
+        opt("losses/concept_alignment_coef", 3),
+    )
+}
+
+fn eval(args: EvalArgs) -> anyhow::Result<()> {
+    use groundrl::eval::{evaluate, EvalOptions, Subject};
+    let subject = match (&args.run, &args.config) {
+        (Some(run), _) => Subject::from_run(run, args.stage).with_context(|| format!("loading run {}", run.display()))?,
+        (None, Some(config)) => {
+            let valuation = args.valuation.as_deref().context("--config needs --valuation handcrafted|learned")?;
+            Subject::from_config(config, &args.set, valuation, args.stage)?
+        }
+        (None, None) => anyhow::bail!("give --run RUN_FOLDER, or --config C --valuation handcrafted|learned"),
+    };
+    let opts = EvalOptions {
+        episodes: args.episodes,
+        seed: args.seed,
+        envs: args.envs,
+        worker_exe: Some(std::env::current_exe()?),
+        workers: args.workers,
+    };
+    let report = evaluate(&subject, &opts)?;
+    println!(
+        "{} episodes: return {:.1} ± {:.1}, goals {:.2} ± {:.2}, logic share {:.3}, mean length {:.0}",
+        report.episodes, report.return_mean, report.return_std, report.goals_mean, report.goals_std, report.logic_share, report.length_mean
+    );
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    }
+    Ok(())
 }

@@ -1,0 +1,848 @@
+//! The two-stage training pipeline of Section 5.1.3 and the runs it writes.
+//!
+//! Stage 1 learns the logic policy alone (β fixed at 0, no neural forward or backward, enemies
+//! disabled, episodes capped at 3000 steps, goal-only reward, action repeat 4, clause weights
+//! fixed, valuations learned, aligned to their proxies by Eq. 4.9). Stage 2 loads the stage-1
+//! logic actor and valuations, freezes them, and trains the neural actor/critic and the blender
+//! from scratch with enemies on, no cap, step size 1 and reward 20 per goal and 1 per other
+//! point. Both stages are settings in the game config (`stage1`, `stage2`).
+//!
+//! A run folder holds `run.json` (how the run was started), `config.yaml` (the resolved config),
+//! `metrics.jsonl` (one JSON line per PPO update) and `checkpoints/latest.safetensors`, written
+//! atomically every `checkpoint_every` updates with everything needed to continue exactly:
+//! parameters, optimizer moments, the sampling generator and the state of every environment.
+//! [`Trainer`] is the loop; [`spawn`] runs it on a background thread behind a
+//! [`TrainerHandle`] (pause, resume, stop, and a stream of snapshots) that the CLI, the TUI and
+//! the notebooks share.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use candle_core::{DType, Device, Tensor, Var};
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{sample_actions, ActorMode, Agent, FRAME_SHAPE, GROUPS};
+use crate::aligner::ConceptAligner;
+use crate::checkpoint;
+use crate::config::Config;
+use crate::env::vector::{EnvOutput, VecEnv, VecEnvSnapshot, Workers};
+use crate::env::EnvSpec;
+use crate::error::{Error, Result};
+use crate::heatmap::{heatmap, Heatmap};
+use crate::layout::FEATURES;
+use crate::logic_policy::Role;
+use crate::ppo::{self, Adam};
+use crate::rng::SplitMix64;
+
+/// Settings of one training stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageSpec {
+    /// Which policies act: `logic` (β = 0), `hybrid` or `neural` (β = 1).
+    pub actor: ActorMode,
+    /// Agent steps of the whole stage, summed over envs (the T of the learning-rate schedule
+    /// and of Eq. 4.9).
+    pub total_steps: u64,
+    /// The environment of this stage.
+    pub env: EnvSpec,
+    /// Parameter groups that are not trained (see [`crate::agent::GROUPS`]).
+    #[serde(default)]
+    pub freeze: Vec<String>,
+    /// Groups loaded from the run given by `--from` (stage 2: the stage-1 logic actor and its
+    /// valuations).
+    #[serde(default)]
+    pub load: Vec<String>,
+    /// Processes stepping the envs (this one included); 1 steps all envs in this process.
+    #[serde(default = "default_workers")]
+    pub workers: usize,
+    /// A checkpoint every this many updates.
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: usize,
+}
+
+fn default_workers() -> usize {
+    2
+}
+fn default_checkpoint_every() -> usize {
+    10
+}
+
+impl StageSpec {
+    /// The stage-1 defaults of Section 5.1.3 (game-specific modifications come from the config).
+    pub fn stage1() -> StageSpec {
+        StageSpec {
+            actor: ActorMode::Logic,
+            total_steps: 10_000_000,
+            env: EnvSpec {
+                reward: crate::env::RewardMode::Shaped { goal: 1.0, points: 0.0 },
+                max_episode_steps: Some(3000),
+                action_repeat: 4,
+                ..EnvSpec::default()
+            },
+            freeze: Vec::new(),
+            load: Vec::new(),
+            workers: default_workers(),
+            checkpoint_every: default_checkpoint_every(),
+        }
+    }
+
+    /// The stage-2 defaults of Section 5.1.3.
+    pub fn stage2() -> StageSpec {
+        StageSpec {
+            actor: ActorMode::Hybrid,
+            total_steps: 60_000_000,
+            env: EnvSpec {
+                reward: crate::env::RewardMode::Shaped { goal: 20.0, points: 1.0 },
+                frames: Some(crate::env::frames::FrameSpec::default()),
+                ..EnvSpec::default()
+            },
+            freeze: vec!["valuations".into(), "logic_actor".into()],
+            load: vec!["valuations".into(), "logic_actor".into()],
+            workers: default_workers(),
+            checkpoint_every: default_checkpoint_every(),
+        }
+    }
+
+    /// Checks the stage's settings; `field` names it in errors (`stage1`, `stage2`).
+    pub fn check(&self, file: &str, field: &str) -> Result<()> {
+        for (list, name) in [(&self.freeze, "freeze"), (&self.load, "load")] {
+            if let Some(g) = list.iter().find(|g| !GROUPS.contains(&g.as_str())) {
+                return Err(Error::config(file, format!("{field}.{name}"), format!("unknown parameter group '{g}'; groups: {}", GROUPS.join(", "))));
+            }
+        }
+        if self.actor.needs_frames() && self.env.frames.is_none() {
+            return Err(Error::config(file, format!("{field}.env.frames"), format!("actor '{:?}' runs the CNN, which needs frames; set env.frames: {{}}", self.actor).to_lowercase()));
+        }
+        if self.total_steps == 0 {
+            return Err(Error::config(file, format!("{field}.total_steps"), "must be positive"));
+        }
+        if self.workers == 0 {
+            return Err(Error::config(file, format!("{field}.workers"), "must be at least 1"));
+        }
+        if self.checkpoint_every == 0 {
+            return Err(Error::config(file, format!("{field}.checkpoint_every"), "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// How a run was started, saved as `run.json` so that `--resume` rebuilds it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    /// The config given (a path or a built-in name).
+    pub config: String,
+    /// `--set` overrides, in order.
+    pub overrides: Vec<String>,
+    /// The stage (1 or 2).
+    pub stage: u8,
+    /// The run whose checkpoint initialised the `load` groups.
+    pub from: Option<PathBuf>,
+}
+
+/// Everything needed to start a run.
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    /// How the run is built.
+    pub info: RunInfo,
+    /// The run folder.
+    pub out: PathBuf,
+    /// Continue the run in `out` from its last checkpoint.
+    pub resume: bool,
+    /// The groundrl binary, for env worker processes (None: all envs in this process).
+    pub worker_exe: Option<PathBuf>,
+}
+
+/// One line of `metrics.jsonl`: CleanRL's scalar keys plus the thesis' terms.
+pub type Metrics = BTreeMap<String, serde_json::Value>;
+
+/// What the trainer publishes after each update.
+#[derive(Debug, Clone)]
+pub enum Event {
+    /// An update finished, with its metrics line.
+    Update(Metrics),
+    /// A checkpoint was written.
+    Checkpoint(PathBuf),
+    /// Training is paused.
+    Paused,
+    /// Training goes on.
+    Resumed,
+    /// Training ended (all steps done or stopped).
+    Finished,
+    /// Training failed.
+    Failed(String),
+}
+
+/// Heavy data for views, replaced after every update (latest wins).
+#[derive(Debug, Clone, Default)]
+pub struct Snapshot {
+    /// The update it belongs to.
+    pub update: usize,
+    /// β of env 0 over its current episode.
+    pub beta_trace: Vec<f32>,
+    /// Clause texts and weights of the policy program.
+    pub policy_weights: Vec<(String, f32)>,
+    /// Clause texts and weights of the blending program.
+    pub blender_weights: Vec<(String, f32)>,
+    /// A heatmap of every learned valuation over the scene of env 0.
+    pub heatmaps: Vec<Heatmap>,
+}
+
+/// Rollout buffers, time-major ([steps][envs]).
+struct Rollout {
+    states: Vec<f32>,
+    frames: Vec<u8>,
+    actions: Vec<u32>,
+    logprobs: Vec<f32>,
+    rewards: Vec<f32>,
+    dones: Vec<f32>,
+    values: Vec<f32>,
+    betas: Vec<f32>,
+}
+
+/// The PPO trainer of one run.
+pub struct Trainer {
+    /// The resolved config.
+    pub config: Config,
+    /// The stage being trained.
+    pub stage: StageSpec,
+    /// The stage number.
+    pub stage_number: u8,
+    /// The agent.
+    pub agent: Agent,
+    aligners: Vec<(Role, ConceptAligner)>,
+    optimizer: Adam,
+    trainable: Vec<Var>,
+    envs: VecEnv,
+    rng: SplitMix64,
+    next_state: Vec<f32>,
+    next_frames: Vec<u8>,
+    next_done: Vec<f32>,
+    /// PPO updates done.
+    pub update: usize,
+    /// Agent steps done, summed over envs.
+    pub global_step: u64,
+    out: PathBuf,
+    beta_trace: Vec<f32>,
+    started: Instant,
+    steps_at_start: u64,
+    device: Device,
+}
+
+const LATEST: &str = "checkpoints/latest.safetensors";
+
+impl Trainer {
+    /// Creates a run in `opts.out` (or continues it with `opts.resume`).
+    pub fn new(opts: &TrainOptions) -> Result<Trainer> {
+        let device = Device::Cpu;
+        let out = opts.out.clone();
+        let info = if opts.resume {
+            let path = out.join("run.json");
+            let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+            serde_json::from_str::<RunInfo>(&text).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?
+        } else {
+            opts.info.clone()
+        };
+        let config = Config::load_with_overrides(&info.config, &info.overrides)?;
+        let stage = match info.stage {
+            1 => config.spec.stage1.clone(),
+            2 => config.spec.stage2.clone(),
+            s => return Err(Error::Invalid(format!("stage {s} does not exist; stages are 1 and 2"))),
+        };
+        let field = format!("stage{}", info.stage);
+        stage.check(&config.file, &field)?;
+        let ppo_spec = &config.spec.ppo;
+        ppo_spec.check(&config.file)?;
+        let yaml = config.to_yaml()?;
+        if opts.resume {
+            let saved = std::fs::read_to_string(out.join("config.yaml")).map_err(|e| Error::io(out.join("config.yaml"), e))?;
+            if saved != yaml {
+                return Err(Error::Invalid(format!(
+                    "the config {} resolves differently than when the run in {} started; resume with the config it was started with",
+                    info.config,
+                    out.display()
+                )));
+            }
+        } else {
+            if out.join(LATEST).exists() {
+                return Err(Error::Invalid(format!("{} already holds a run; continue it with --resume or choose another --out", out.display())));
+            }
+            std::fs::create_dir_all(out.join("checkpoints")).map_err(|e| Error::io(&out, e))?;
+            write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&info).unwrap_or_default().as_bytes())?;
+            write_atomic(&out.join("config.yaml"), yaml.as_bytes())?;
+            std::fs::write(out.join("metrics.jsonl"), b"").map_err(|e| Error::io(out.join("metrics.jsonl"), e))?;
+        }
+        let agent = Agent::new(&config, stage.actor, ppo_spec.seed, &device)?;
+        if !opts.resume && !stage.load.is_empty() {
+            let from = info.from.as_ref().ok_or_else(|| {
+                Error::Invalid(format!("stage {} loads {} from an earlier run: give it with --from RUN", info.stage, stage.load.join(", ")))
+            })?;
+            let groups: Vec<(&str, &candle_nn::VarMap)> = agent.groups().into_iter().filter(|(g, _)| stage.load.iter().any(|l| l == g)).collect();
+            checkpoint::load(&from.join(LATEST), &config, &groups, &device)?;
+        }
+        let mut aligners = Vec::new();
+        let trainable_groups = agent.trainable(&stage.freeze);
+        let trains = |g: &str| trainable_groups.iter().any(|(n, _)| n == g);
+        if trains("valuations") {
+            aligners.push((Role::Policy, ConceptAligner::from_config(&config, &agent.policy.valuations, &device, DType::F32)?));
+        }
+        if let (Some(b), true) = (&agent.blender, trains("blender_valuations")) {
+            aligners.push((Role::Blending, ConceptAligner::from_config(&config, &b.valuations, &device, DType::F32)?));
+        }
+        // An aligner without proxies aligns nothing (Eq. 4.8 averages over proxied predicates).
+        aligners.retain(|(_, a)| a.predicates().next().is_some());
+        let trainable: Vec<Var> = trainable_groups.iter().flat_map(|(_, v)| v.iter().cloned()).collect();
+        let optimizer = Adam::new(trainable_groups, ppo_spec.lr, ppo_spec.adam_eps)?;
+        let game = config.game()?;
+        let workers = match (&opts.worker_exe, stage.workers) {
+            (Some(exe), k) if k > 1 => Workers::Processes { count: k, exe: exe.clone() },
+            _ => Workers::InProcess,
+        };
+        let mut envs = VecEnv::new(game, &stage.env, &config.layout, &config.spec.objects, ppo_spec.envs, ppo_spec.seed, &workers)?;
+        let first = envs.reset()?;
+        let mut trainer = Trainer {
+            stage_number: info.stage,
+            agent,
+            aligners,
+            optimizer,
+            trainable,
+            envs,
+            rng: SplitMix64::new(ppo_spec.seed ^ 0x5A3F_11E5),
+            next_state: Vec::new(),
+            next_frames: Vec::new(),
+            next_done: vec![0.0; ppo_spec.envs],
+            update: 0,
+            global_step: 0,
+            out,
+            beta_trace: Vec::new(),
+            started: Instant::now(),
+            steps_at_start: 0,
+            device,
+            stage,
+            config,
+        };
+        trainer.observe(&first);
+        if opts.resume {
+            trainer.restore()?;
+        }
+        Ok(trainer)
+    }
+
+    /// The run folder.
+    pub fn out(&self) -> &Path {
+        &self.out
+    }
+
+    /// The number of updates of the whole stage.
+    pub fn total_updates(&self) -> usize {
+        let batch = self.config.spec.ppo.batch_size() as u64;
+        (self.stage.total_steps / batch).max(1) as usize
+    }
+
+    /// Whether all updates are done.
+    pub fn finished(&self) -> bool {
+        self.update >= self.total_updates()
+    }
+
+    fn observe(&mut self, outputs: &[EnvOutput]) {
+        self.next_state = outputs.iter().flat_map(|o| o.state.iter().copied()).collect();
+        self.next_frames = outputs.iter().flat_map(|o| o.frames.iter().flatten().copied()).collect();
+    }
+
+    fn state_tensor(&self, states: &[f32], n: usize) -> Result<Tensor> {
+        let rows = self.config.layout.num_rows();
+        Ok(Tensor::from_slice(states, (n, rows, FEATURES), &self.device)?)
+    }
+
+    fn frame_tensor(&self, frames: &[u8], n: usize) -> Result<Option<Tensor>> {
+        if !self.agent.mode.needs_frames() {
+            return Ok(None);
+        }
+        let [c, h, w] = FRAME_SHAPE;
+        Ok(Some(Tensor::from_slice(frames, (n, c, h, w), &self.device)?))
+    }
+
+    /// One PPO update: anneal the learning rate, collect a rollout, compute GAE, optimise the
+    /// clipped objective with the concept-alignment term (Eq. 4.9), log and checkpoint.
+    pub fn step(&mut self) -> Result<Metrics> {
+        let spec = self.config.spec.ppo.clone();
+        let (n, t_max) = (spec.envs, spec.steps);
+        let rows = self.config.layout.num_rows();
+        let updates = self.total_updates();
+        self.update += 1;
+        let lr = if spec.anneal_lr { ppo::anneal(spec.lr, self.update, updates) } else { spec.lr };
+        self.optimizer.set_lr(lr);
+
+        // Rollout.
+        let t_rollout = Instant::now();
+        let frame_len = FRAME_SHAPE.iter().product::<usize>();
+        let mut ro = Rollout {
+            states: Vec::with_capacity(t_max * n * rows * FEATURES),
+            frames: Vec::with_capacity(if self.agent.mode.needs_frames() { t_max * n * frame_len } else { 0 }),
+            actions: Vec::with_capacity(t_max * n),
+            logprobs: Vec::with_capacity(t_max * n),
+            rewards: Vec::with_capacity(t_max * n),
+            dones: Vec::with_capacity(t_max * n),
+            values: Vec::with_capacity(t_max * n),
+            betas: Vec::with_capacity(t_max * n),
+        };
+        let mut episodes = Vec::new();
+        for _ in 0..t_max {
+            let state = self.state_tensor(&self.next_state, n)?;
+            let frames = self.frame_tensor(&self.next_frames, n)?;
+            let out = self.agent.forward(&state, frames.as_ref())?;
+            let actions = sample_actions(&out.probs, &mut self.rng)?;
+            let probs: Vec<Vec<f32>> = out.probs.to_vec2()?;
+            let values: Vec<f32> = out.value.to_vec1()?;
+            let betas: Vec<f32> = out.beta.to_vec1()?;
+            ro.states.extend_from_slice(&self.next_state);
+            ro.frames.extend_from_slice(&self.next_frames);
+            ro.dones.extend_from_slice(&self.next_done);
+            for (e, &a) in actions.iter().enumerate() {
+                ro.actions.push(a as u32);
+                ro.logprobs.push(probs[e][a].max(1e-8).ln());
+            }
+            ro.values.extend_from_slice(&values);
+            ro.betas.extend_from_slice(&betas);
+            self.beta_trace.push(betas[0]);
+            let outputs = self.envs.step(&actions)?;
+            self.global_step += n as u64;
+            for (e, o) in outputs.iter().enumerate() {
+                ro.rewards.push(o.reward);
+                self.next_done[e] = f32::from(u8::from(o.terminated || o.truncated));
+                if let Some(ep) = &o.episode {
+                    episodes.push(ep.clone());
+                    if e == 0 {
+                        self.beta_trace.clear();
+                    }
+                }
+            }
+            self.observe(&outputs);
+        }
+        let rollout_s = t_rollout.elapsed().as_secs_f64();
+
+        // Bootstrap and GAE.
+        let state = self.state_tensor(&self.next_state, n)?;
+        let frames = self.frame_tensor(&self.next_frames, n)?;
+        let next_value: Vec<f32> = self.agent.forward(&state, frames.as_ref())?.value.to_vec1()?;
+        let (advantages, returns) =
+            ppo::gae(&ro.rewards, &ro.values, &ro.dones, &next_value, &self.next_done, n, spec.gamma as f32, spec.gae_lambda as f32)?;
+
+        // Optimise.
+        let t_learn = Instant::now();
+        let batch = n * t_max;
+        let mb = spec.minibatch_size();
+        let ca_coef = self.aligners.first().map_or(0.0, |(_, a)| a.coefficient(self.global_step, self.stage.total_steps));
+        let mut sums: BTreeMap<&str, f64> = BTreeMap::new();
+        let mut clipfracs = Vec::new();
+        let mut count = 0.0;
+        let mut indices: Vec<usize> = (0..batch).collect();
+        for _epoch in 0..spec.epochs {
+            shuffle(&mut indices, &mut self.rng);
+            for chunk in indices.chunks(mb) {
+                let m = chunk.len();
+                let gather = |v: &[f32]| -> Vec<f32> { chunk.iter().map(|&i| v[i]).collect() };
+                let mut states = Vec::with_capacity(m * rows * FEATURES);
+                for &i in chunk {
+                    states.extend_from_slice(&ro.states[i * rows * FEATURES..(i + 1) * rows * FEATURES]);
+                }
+                let mut frames = Vec::new();
+                if self.agent.mode.needs_frames() {
+                    frames.reserve(m * frame_len);
+                    for &i in chunk {
+                        frames.extend_from_slice(&ro.frames[i * frame_len..(i + 1) * frame_len]);
+                    }
+                }
+                let state = self.state_tensor(&states, m)?;
+                let frames = self.frame_tensor(&frames, m)?;
+                let out = self.agent.forward(&state, frames.as_ref())?;
+                let actions = Tensor::from_vec(chunk.iter().map(|&i| ro.actions[i]).collect::<Vec<u32>>(), m, &self.device)?;
+                let new_logp = ppo::log_prob(&out.probs, &actions)?;
+                let old_logp = Tensor::from_vec(gather(&ro.logprobs), m, &self.device)?;
+                let mut adv = Tensor::from_vec(gather(&advantages), m, &self.device)?;
+                if spec.norm_adv && m > 1 {
+                    adv = ppo::normalize_advantages(&adv)?;
+                }
+                let pg = ppo::policy_loss(&new_logp, &old_logp, &adv, spec.clip)?;
+                let old_v = Tensor::from_vec(gather(&ro.values), m, &self.device)?;
+                let ret = Tensor::from_vec(gather(&returns), m, &self.device)?;
+                let v_loss = ppo::value_loss(&out.value, &old_v, &ret, spec.clip, spec.clip_vloss)?;
+                let entropy = ppo::categorical_entropy(&out.probs)?.mean_all()?;
+                let blend_entropy = out.blend_entropy.mean_all()?;
+                let mut loss = ((&pg.loss - (&entropy * spec.ent_coef)?)? - (&blend_entropy * spec.blend_ent_coef)?)?;
+                loss = (loss + (&v_loss * spec.vf_coef)?)?;
+                let mut ca_total = 0.0;
+                for (role, aligner) in &self.aligners {
+                    let module = match role {
+                        Role::Policy => Some(&self.agent.policy),
+                        Role::Blending => self.agent.blender.as_ref(),
+                    };
+                    if let Some(ca) = module.map(|m| aligner.loss(&m.valuations)).transpose()?.flatten() {
+                        ca_total += f64::from(ca.to_scalar::<f32>()?);
+                        loss = (loss + (ca * ca_coef)?)?;
+                    }
+                }
+                let mut grads = loss.backward()?;
+                let norm = ppo::clip_grad_norm(&mut grads, &self.trainable, spec.max_grad_norm)?;
+                self.optimizer.step(&grads)?;
+                for (k, v) in [
+                    ("losses/policy_loss", pg.loss.to_scalar::<f32>()? as f64),
+                    ("losses/value_loss", v_loss.to_scalar::<f32>()? as f64),
+                    ("losses/entropy", entropy.to_scalar::<f32>()? as f64),
+                    ("losses/blend_entropy", blend_entropy.to_scalar::<f32>()? as f64),
+                    ("losses/concept_alignment", ca_total),
+                    ("losses/approx_kl", pg.approx_kl),
+                    ("losses/grad_norm", norm),
+                ] {
+                    *sums.entry(k).or_insert(0.0) += v;
+                }
+                clipfracs.push(pg.clipfrac);
+                count += 1.0;
+            }
+        }
+        let learn_s = t_learn.elapsed().as_secs_f64();
+
+        let mut m = Metrics::new();
+        let num = |x: f64| serde_json::Value::from(if x.is_finite() { Some(x) } else { None });
+        m.insert("update".into(), self.update.into());
+        m.insert("global_step".into(), self.global_step.into());
+        m.insert("stage".into(), self.stage_number.into());
+        let elapsed = self.started.elapsed().as_secs_f64();
+        m.insert("charts/SPS".into(), num((self.global_step - self.steps_at_start) as f64 / elapsed.max(1e-9)));
+        m.insert("charts/rollout_s".into(), num(rollout_s));
+        m.insert("charts/learn_s".into(), num(learn_s));
+        m.insert("charts/learning_rate".into(), num(lr));
+        m.insert("charts/episodes".into(), episodes.len().into());
+        let mean = |f: &dyn Fn(&crate::env::vector::EpisodeStats) -> f64| {
+            if episodes.is_empty() {
+                serde_json::Value::Null
+            } else {
+                num(episodes.iter().map(f).sum::<f64>() / episodes.len() as f64)
+            }
+        };
+        m.insert("charts/episodic_return".into(), mean(&|e| e.game_return));
+        m.insert("charts/episodic_reward".into(), mean(&|e| e.reward));
+        m.insert("charts/episodic_length".into(), mean(&|e| f64::from(e.length)));
+        m.insert("charts/goals".into(), mean(&|e| f64::from(e.goals)));
+        m.insert("charts/blend_beta".into(), num(ro.betas.iter().map(|&b| f64::from(b)).sum::<f64>() / ro.betas.len() as f64));
+        for (k, v) in sums {
+            m.insert(k.into(), num(v / count));
+        }
+        m.insert("losses/clipfrac".into(), num(clipfracs.iter().sum::<f64>() / clipfracs.len().max(1) as f64));
+        m.insert("losses/explained_variance".into(), num(ppo::explained_variance(&ro.values, &returns)?));
+        m.insert("losses/concept_alignment_coef".into(), num(if self.aligners.is_empty() { 0.0 } else { ca_coef }));
+        m.insert("clause_weights/policy".into(), self.agent.policy.clause_weights()?.into());
+        if let Some(b) = &self.agent.blender {
+            m.insert("clause_weights/blender".into(), b.clause_weights()?.into());
+        }
+        append_line(&self.out.join("metrics.jsonl"), &serde_json::to_string(&m).unwrap_or_default())?;
+        if self.update % self.stage.checkpoint_every == 0 || self.finished() {
+            self.checkpoint()?;
+        }
+        Ok(m)
+    }
+
+    /// Writes `checkpoints/latest.safetensors` atomically.
+    pub fn checkpoint(&mut self) -> Result<PathBuf> {
+        let opt_state = self.optimizer.state()?;
+        let mut groups = self.agent.groups();
+        groups.push(("optimizer", &opt_state));
+        let envs = self.envs.snapshot()?.to_bytes();
+        let state_bytes: Vec<u8> = self.next_state.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let done_bytes: Vec<u8> = self.next_done.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let blobs: Vec<(&str, &[u8])> =
+            vec![("envs", &envs), ("next_state", &state_bytes), ("next_frames", &self.next_frames), ("next_done", &done_bytes)];
+        let mut extra = BTreeMap::new();
+        extra.insert("update".into(), self.update.to_string());
+        extra.insert("global_step".into(), self.global_step.to_string());
+        extra.insert("rng".into(), self.rng.state().to_string());
+        extra.insert("stage".into(), self.stage_number.to_string());
+        let path = self.out.join(LATEST);
+        checkpoint::save_with_blobs(&path, &self.config, &groups, &extra, &blobs)?;
+        Ok(path)
+    }
+
+    fn restore(&mut self) -> Result<()> {
+        let path = self.out.join(LATEST);
+        let mut opt_state = self.optimizer.state()?;
+        let mut groups = self.agent.groups();
+        groups.push(("optimizer", &opt_state));
+        let loaded = checkpoint::load(&path, &self.config, &groups, &self.device)?;
+        drop(groups);
+        let file = path.display().to_string();
+        let bad = |what: &str| Error::Checkpoint { file: file.clone(), message: format!("lacks a readable {what}") };
+        let number = |key: &str| loaded.extra.get(key).and_then(|v| v.parse::<u64>().ok()).ok_or_else(|| bad(key));
+        self.update = number("update")? as usize;
+        self.global_step = number("global_step")?;
+        self.steps_at_start = self.global_step;
+        self.rng = SplitMix64::new(number("rng")?);
+        self.optimizer.load_state(&opt_state)?;
+        opt_state = candle_nn::VarMap::new();
+        drop(opt_state);
+        let blob = |name: &str| loaded.blobs.get(name).ok_or_else(|| bad(name));
+        let snapshot = VecEnvSnapshot::from_bytes(blob("envs")?)?;
+        self.envs.restore(&snapshot)?;
+        let floats = |b: &[u8]| b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect::<Vec<f32>>();
+        self.next_state = floats(blob("next_state")?);
+        self.next_done = floats(blob("next_done")?);
+        self.next_frames = blob("next_frames")?.clone();
+        let rows = self.config.layout.num_rows() * FEATURES * self.config.spec.ppo.envs;
+        if self.next_state.len() != rows || self.next_done.len() != self.config.spec.ppo.envs {
+            return Err(bad("env state of the right size"));
+        }
+        truncate_metrics(&self.out.join("metrics.jsonl"), self.update)?;
+        Ok(())
+    }
+
+    /// Heavy view data of the current state (heatmaps over env 0's scene, weights, β trace).
+    pub fn snapshot(&self) -> Result<Snapshot> {
+        let rows = self.config.layout.num_rows();
+        let scene = Tensor::from_slice(&self.next_state[..rows * FEATURES], (rows, FEATURES), &self.device)?;
+        let mut heatmaps = Vec::new();
+        let modules = std::iter::once(&self.agent.policy).chain(self.agent.blender.as_ref());
+        for module in modules {
+            let set = &module.valuations;
+            for (name, _) in set.learned() {
+                if let Some(v) = set.get(name) {
+                    heatmaps.push(heatmap(v, set.context(), &scene, 40, 52)?);
+                }
+            }
+        }
+        let weights = |m: &crate::logic_policy::LogicModule| -> Result<Vec<(String, f32)>> {
+            Ok(m.clause_texts().into_iter().zip(m.clause_weights()?).collect())
+        };
+        Ok(Snapshot {
+            update: self.update,
+            beta_trace: self.beta_trace.clone(),
+            policy_weights: weights(&self.agent.policy)?,
+            blender_weights: match &self.agent.blender {
+                Some(b) => weights(b)?,
+                None => Vec::new(),
+            },
+            heatmaps,
+        })
+    }
+}
+
+fn shuffle(v: &mut [usize], rng: &mut SplitMix64) {
+    for i in (1..v.len()).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        v.swap(i, j);
+    }
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+fn append_line(path: &Path, line: &str) -> Result<()> {
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(|e| Error::io(path, e))?;
+    writeln!(f, "{line}").map_err(|e| Error::io(path, e))?;
+    f.flush().map_err(|e| Error::io(path, e))
+}
+
+/// Drops the metrics lines written after update `update` (they belong to work a crash lost).
+fn truncate_metrics(path: &Path, update: usize) -> Result<()> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let keep: Vec<&str> = text
+        .lines()
+        .filter(|l| {
+            serde_json::from_str::<serde_json::Value>(l)
+                .ok()
+                .and_then(|v| v.get("update").and_then(|u| u.as_u64()))
+                .is_some_and(|u| u as usize <= update)
+        })
+        .collect();
+    let mut body = keep.join("\n");
+    if !body.is_empty() {
+        body.push('\n');
+    }
+    write_atomic(path, body.as_bytes())
+}
+
+/// Reads a run's `metrics.jsonl`.
+pub fn read_metrics(run: &Path) -> Result<Vec<Metrics>> {
+    let path = run.join("metrics.jsonl");
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| serde_json::from_str(l).map_err(|e| Error::Invalid(format!("{}:{}: {e}", path.display(), i + 1))))
+        .collect()
+}
+
+/// Messages to a running trainer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// Stop after the current update (a checkpoint is written).
+    Pause,
+    /// Go on.
+    Resume,
+    /// Stop after the current update and write a checkpoint.
+    Stop,
+}
+
+/// A trainer running on a background thread.
+pub struct TrainerHandle {
+    control: Sender<Control>,
+    events: Receiver<Event>,
+    latest: Arc<Mutex<Option<Snapshot>>>,
+    thread: Option<std::thread::JoinHandle<Result<()>>>,
+    /// The run folder.
+    pub out: PathBuf,
+    /// Updates of the whole stage.
+    pub total_updates: usize,
+    /// Updates already done when the thread started (non-zero after a resume).
+    pub first_update: usize,
+}
+
+/// Builds a trainer (in this thread, so errors surface here) and runs it on a background thread
+/// until its stage is done, `max_updates` more updates are done, or it is stopped.
+pub fn spawn(opts: &TrainOptions, max_updates: Option<usize>) -> Result<TrainerHandle> {
+    let (ctx, crx) = mpsc::channel::<Control>();
+    let (etx, erx) = mpsc::channel::<Event>();
+    let latest = Arc::new(Mutex::new(None));
+    let slot = latest.clone();
+    let opts = opts.clone();
+    // The emulator and tensors are built on the training thread; a channel reports the outcome.
+    let (ready_tx, ready_rx) = mpsc::channel::<Result<(PathBuf, usize, usize)>>();
+    let thread = std::thread::Builder::new()
+        .name("groundrl-trainer".into())
+        .spawn(move || -> Result<()> {
+            let mut trainer = match Trainer::new(&opts) {
+                Ok(t) => {
+                    let _ = ready_tx.send(Ok((t.out.clone(), t.total_updates(), t.update)));
+                    t
+                }
+                Err(e) => {
+                    let msg = e.to_string();
+                    let _ = ready_tx.send(Err(e));
+                    return Err(Error::Invalid(msg));
+                }
+            };
+            let result = run_loop(&mut trainer, &crx, &etx, &slot, max_updates);
+            match &result {
+                Ok(()) => {
+                    let _ = etx.send(Event::Finished);
+                }
+                Err(e) => {
+                    let _ = etx.send(Event::Failed(e.to_string()));
+                }
+            }
+            result
+        })
+        .map_err(|e| Error::Invalid(format!("cannot start the trainer thread: {e}")))?;
+    let (out, total_updates, first_update) = ready_rx
+        .recv()
+        .map_err(|_| Error::Invalid("the trainer thread ended before it started".into()))??;
+    Ok(TrainerHandle { control: ctx, events: erx, latest, thread: Some(thread), out, total_updates, first_update })
+}
+
+fn run_loop(
+    trainer: &mut Trainer,
+    control: &Receiver<Control>,
+    events: &Sender<Event>,
+    slot: &Arc<Mutex<Option<Snapshot>>>,
+    max_updates: Option<usize>,
+) -> Result<()> {
+    let stop_at = max_updates.map(|m| trainer.update + m);
+    let publish = |t: &Trainer| -> Result<()> {
+        let snap = t.snapshot()?;
+        if let Ok(mut s) = slot.lock() {
+            *s = Some(snap);
+        }
+        Ok(())
+    };
+    publish(trainer)?;
+    let mut paused = false;
+    loop {
+        if trainer.finished() || stop_at.is_some_and(|s| trainer.update >= s) {
+            if trainer.update % trainer.stage.checkpoint_every != 0 {
+                let path = trainer.checkpoint()?;
+                let _ = events.send(Event::Checkpoint(path));
+            }
+            return Ok(());
+        }
+        let msg = if paused { control.recv().ok().or(Some(Control::Stop)) } else {
+            match control.try_recv() {
+                Ok(c) => Some(c),
+                Err(TryRecvError::Empty) => None,
+                Err(TryRecvError::Disconnected) => Some(Control::Stop),
+            }
+        };
+        match msg {
+            Some(Control::Stop) => {
+                let path = trainer.checkpoint()?;
+                let _ = events.send(Event::Checkpoint(path));
+                return Ok(());
+            }
+            Some(Control::Pause) => {
+                if !paused {
+                    paused = true;
+                    let _ = events.send(Event::Paused);
+                }
+                continue;
+            }
+            Some(Control::Resume) => {
+                if paused {
+                    paused = false;
+                    let _ = events.send(Event::Resumed);
+                }
+            }
+            None => {}
+        }
+        if paused {
+            continue;
+        }
+        let metrics = trainer.step()?;
+        if trainer.update % trainer.stage.checkpoint_every == 0 {
+            let _ = events.send(Event::Checkpoint(trainer.out.join(LATEST)));
+        }
+        let _ = events.send(Event::Update(metrics));
+        publish(trainer)?;
+    }
+}
+
+impl TrainerHandle {
+    /// Pauses after the current update.
+    pub fn pause(&self) {
+        let _ = self.control.send(Control::Pause);
+    }
+
+    /// Resumes a paused trainer.
+    pub fn resume(&self) {
+        let _ = self.control.send(Control::Resume);
+    }
+
+    /// Asks the trainer to stop after the current update (a checkpoint is written).
+    pub fn stop(&self) {
+        let _ = self.control.send(Control::Stop);
+    }
+
+    /// The next event, waiting at most `timeout`.
+    pub fn next_event(&self, timeout: std::time::Duration) -> Option<Event> {
+        self.events.recv_timeout(timeout).ok()
+    }
+
+    /// All events that arrived so far.
+    pub fn events(&self) -> Vec<Event> {
+        self.events.try_iter().collect()
+    }
+
+    /// The latest heavy snapshot (heatmaps, weights, β trace).
+    pub fn snapshot(&self) -> Option<Snapshot> {
+        self.latest.lock().ok().and_then(|s| s.clone())
+    }
+
+    /// Waits for the thread to end and returns its outcome.
+    pub fn join(mut self) -> Result<()> {
+        match self.thread.take() {
+            Some(t) => t.join().map_err(|_| Error::Invalid("the trainer thread panicked".into()))?,
+            None => Ok(()),
+        }
+    }
+}
