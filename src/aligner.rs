@@ -12,7 +12,7 @@ use candle_core::{DType, Device, Tensor};
 
 use crate::config::{AlignerSpec, Config};
 use crate::error::{Error, Result};
-use crate::proxy::{proxy_grid, ProxiesSpec};
+use crate::proxy::configured_proxy;
 use crate::valuation::{ProxyGrid, ValuationSet};
 
 pub use crate::valuation::offset_grid;
@@ -48,23 +48,9 @@ impl ConceptAligner {
     pub fn from_config(config: &Config, valuations: &ValuationSet, device: &Device, dtype: DType) -> Result<ConceptAligner> {
         let spec = &config.spec.aligner;
         let mut aligner = Self::new(spec, device, dtype)?;
-        match &spec.proxies {
-            None => {}
-            Some(ProxiesSpec::Folder(dir)) => {
-                for (name, _) in valuations.learned() {
-                    let rel = format!("{}/{name}.json", dir.trim_end_matches('/'));
-                    let (file, text) = config.read_relative("aligner.proxies", &rel)?;
-                    let grid = ProxyGrid::from_json(&file, &text, device)?;
-                    aligner.set_proxy(name, &grid)?;
-                }
-            }
-            Some(ProxiesSpec::Map(map)) => {
-                for (name, _) in valuations.learned() {
-                    if let Some(source) = map.get(name) {
-                        let grid = proxy_grid(config, name, source, aligner.k, device)?;
-                        aligner.set_proxy(name, &grid)?;
-                    }
-                }
+        for (name, _) in valuations.learned() {
+            if let Some(grid) = configured_proxy(config, name, aligner.k, device)? {
+                aligner.set_proxy(name, &grid)?;
             }
         }
         Ok(aligner)
@@ -121,6 +107,18 @@ impl ConceptAligner {
         }
         let n = terms.len() as f64;
         Ok(Some((Tensor::stack(&terms, 0)?.sum_all()? / n)?))
+    }
+
+    /// Fits the learned valuations to their proxies alone, minimising L_CA with Adam for
+    /// `steps` steps (no RL; the "re-align" of a warm start). Returns L_CA after the fit.
+    pub fn fit(&self, valuations: &ValuationSet, steps: usize, lr: f64) -> Result<Option<f64>> {
+        let vars = crate::logic_policy::sorted_vars(valuations.varmap());
+        let mut adam = crate::ppo::Adam::new(vec![("valuations".into(), vars)], lr, 1e-8)?;
+        for _ in 0..steps {
+            let Some(loss) = self.loss(valuations)? else { return Ok(None) };
+            adam.step(&loss.backward()?)?;
+        }
+        self.loss(valuations)?.map(|l| Ok(f64::from(l.to_dtype(DType::F32)?.to_scalar::<f32>()?))).transpose()
     }
 
     /// The mean entropy of the proxies (the lower bound of L_CA, reached when f_ψ = g).

@@ -204,6 +204,17 @@ pub struct AlignerSpec {
     /// is off.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub proxies: Option<ProxiesSpec>,
+    /// Adam steps fitting the learned valuations to their proxies alone before RL starts
+    /// (0, the thesis: none). Not part of Eq. 4.9: a warm start for short runs.
+    #[serde(default)]
+    pub warmup_steps: usize,
+    /// Learning rate of the warm-up fit.
+    #[serde(default = "default_warmup_lr")]
+    pub warmup_lr: f64,
+}
+
+fn default_warmup_lr() -> f64 {
+    1e-3
 }
 
 fn default_grid() -> usize {
@@ -218,7 +229,14 @@ fn default_gamma_ca() -> f64 {
 
 impl Default for AlignerSpec {
     fn default() -> Self {
-        AlignerSpec { grid: default_grid(), c_ca: default_c_ca(), gamma_ca: default_gamma_ca(), proxies: None }
+        AlignerSpec {
+            grid: default_grid(),
+            c_ca: default_c_ca(),
+            gamma_ca: default_gamma_ca(),
+            proxies: None,
+            warmup_steps: 0,
+            warmup_lr: default_warmup_lr(),
+        }
     }
 }
 
@@ -383,6 +401,9 @@ impl Config {
         }
         if !(0.0..=1.0).contains(&spec.aligner.gamma_ca) {
             return Err(Error::config(file, "aligner.gamma_ca", "must lie in [0, 1] (Eq. 4.9)"));
+        }
+        if spec.aligner.warmup_lr.is_nan() || spec.aligner.warmup_lr <= 0.0 {
+            return Err(Error::config(file, "aligner.warmup_lr", "must be positive"));
         }
         if spec.aligner.c_ca < 0.0 {
             return Err(Error::config(file, "aligner.c_ca", "must be non-negative"));

@@ -17,11 +17,15 @@ use crate::agent::{sample_actions, Agent, FRAME_SHAPE};
 use crate::checkpoint;
 use crate::config::Config;
 use crate::env::vector::{VecEnv, Workers};
+use crate::env::AtariEnv;
+use crate::heatmap::{heatmap, Heatmap};
+use crate::objects::state_rows;
 use crate::error::{Error, Result};
 use crate::layout::FEATURES;
 use crate::rng::SplitMix64;
 use crate::train::{RunInfo, StageSpec};
-use crate::valuation::ValuationKind;
+use crate::proxy::configured_proxy;
+use crate::valuation::{Valuation, ValuationKind};
 
 /// One evaluated episode.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -98,28 +102,66 @@ impl Subject {
         Ok(Subject { config, stage: stage_spec, agent })
     }
 
-    /// The agent of a config with every learned valuation replaced by `valuation`
-    /// (`handcrafted`: BlendRL's functions), untrained otherwise.
+    /// The agent of a config with every learned valuation replaced by `valuation`, untrained
+    /// otherwise: `handcrafted` (BlendRL's functions, the BlendRL rows of Table 5.4), `proxy`
+    /// (the proxies of the config's `aligner.proxies` used directly, the LLM rows) or
+    /// `proxy:DIR` (the grids `DIR/<predicate>.json`, DIR relative to the config).
     pub fn from_config(config: &str, overrides: &[String], valuation: &str, stage: u8) -> Result<Subject> {
         let base = Config::load_with_overrides(config, overrides)?;
         let mut all = overrides.to_vec();
-        match valuation {
-            "handcrafted" => {
-                for (name, kind) in &base.spec.valuations {
-                    if *kind == ValuationKind::Learned {
-                        all.push(format!("valuations.{name}=handcrafted"));
-                    }
-                }
+        let learned: Vec<&String> = base.spec.valuations.iter().filter(|(_, k)| **k == ValuationKind::Learned).map(|(n, _)| n).collect();
+        let proxies = match valuation.split_once(':') {
+            _ if valuation == "handcrafted" => {
+                all.extend(learned.iter().map(|name| format!("valuations.{name}=handcrafted")));
+                false
             }
-            "learned" => {}
-            other => {
-                return Err(Error::Invalid(format!("unknown valuation '{other}'; expected handcrafted or learned")));
+            _ if valuation == "learned" => false,
+            _ if valuation == "proxy" => true,
+            Some(("proxy", dir)) if !dir.is_empty() => {
+                all.push(format!("aligner.proxies={dir}"));
+                true
             }
-        }
+            _ => {
+                return Err(Error::Invalid(format!("unknown valuation '{valuation}'; expected handcrafted, learned, proxy or proxy:DIR")));
+            }
+        };
         let config = Config::load_with_overrides(config, &all)?;
         let stage_spec = stage_of(&config, stage)?;
-        let agent = Agent::new(&config, stage_spec.actor, config.spec.ppo.seed, &candle_core::Device::Cpu)?;
+        let mut agent = Agent::new(&config, stage_spec.actor, config.spec.ppo.seed, &candle_core::Device::Cpu)?;
+        if proxies {
+            let k = config.spec.aligner.grid;
+            let device = agent.device().clone();
+            let modules = std::iter::once(&mut agent.policy).chain(agent.blender.as_mut());
+            for module in modules {
+                let names: Vec<String> = module.valuations.learned().map(|(n, _)| n.to_string()).collect();
+                for name in names {
+                    let grid = configured_proxy(&config, &name, k, &device)?.ok_or_else(|| {
+                        Error::config(&config.file, format!("aligner.proxies.{name}"), "no proxy for this learned predicate, so it cannot be used as its valuation")
+                    })?;
+                    module.valuations.replace(&name, ValuationKind::Proxy(format!("aligner.proxies.{name}")), Valuation::Proxy(grid))?;
+                }
+            }
+        }
         Ok(Subject { config, stage: stage_spec, agent })
+    }
+}
+
+impl Subject {
+    /// Heatmaps (Fig. 5.1) of every spatial valuation of the agent (all but the exact ones)
+    /// over the first scene of the stage's environment seeded with `seed`.
+    pub fn heatmaps(&self, seed: u64, cols: usize, rows: usize) -> Result<Vec<Heatmap>> {
+        let mut env = AtariEnv::new(self.config.game()?, &self.stage.env, seed)?;
+        let state = state_rows(env.reset()?, &self.config.layout);
+        let scene = Tensor::from_vec(state, (self.config.layout.num_rows(), FEATURES), self.agent.device())?;
+        let modules = std::iter::once(&self.agent.policy).chain(self.agent.blender.as_ref());
+        let mut maps = Vec::new();
+        for module in modules {
+            let set = &module.valuations;
+            for entry in set.entries().iter().filter(|e| e.kind != ValuationKind::Exact) {
+                maps.push(heatmap(entry, set.context(), &scene, cols, rows)?);
+            }
+        }
+        Ok(maps)
     }
 }
 

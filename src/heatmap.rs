@@ -45,6 +45,31 @@ impl Heatmap {
     }
 }
 
+impl Heatmap {
+    /// The heatmap as text, one character per cell from ' ' (0) to '@' (1), with the reference
+    /// objects marked 'O' (for logs, the README and terminals without colour).
+    pub fn to_ascii(&self) -> String {
+        const RAMP: &[u8] = b" .:-=+*#%@";
+        let mut cells: Vec<u8> = self
+            .values
+            .iter()
+            .map(|v| RAMP[((v.clamp(0.0, 1.0) * (RAMP.len() - 1) as f32).round()) as usize])
+            .collect();
+        for [x, y] in &self.references {
+            let c = ((f64::from(*x) / self.width * self.cols as f64) as usize).min(self.cols - 1);
+            let r = ((f64::from(*y) / self.height * self.rows as f64) as usize).min(self.rows - 1);
+            cells[r * self.cols + c] = b'O';
+        }
+        let mut out = String::with_capacity(self.rows * (self.cols + 3));
+        for row in cells.chunks(self.cols) {
+            out.push('|');
+            out.push_str(&String::from_utf8_lossy(row));
+            out.push_str("|\n");
+        }
+        out
+    }
+}
+
 /// Evaluates `valuation` (bound to the predicate's atoms) for the player placed at the centre
 /// of each of `cols × rows` cells, with the other objects as in `scene` [E, D]; each cell holds
 /// the maximum over the predicate's ground atoms (its reference objects).

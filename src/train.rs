@@ -294,6 +294,19 @@ impl Trainer {
         }
         // An aligner without proxies aligns nothing (Eq. 4.8 averages over proxied predicates).
         aligners.retain(|(_, a)| a.predicates().next().is_some());
+        let warmup = config.spec.aligner.warmup_steps;
+        if warmup > 0 && !opts.resume {
+            for (role, aligner) in &aligners {
+                let module = match role {
+                    Role::Policy => Some(&agent.policy),
+                    Role::Blending => agent.blender.as_ref(),
+                };
+                if let Some(m) = module {
+                    let loss = aligner.fit(&m.valuations, warmup, config.spec.aligner.warmup_lr)?;
+                    tracing::info!("fitted the {role:?} valuations to their proxies for {warmup} steps: L_CA {loss:?}");
+                }
+            }
+        }
         let trainable: Vec<Var> = trainable_groups.iter().flat_map(|(_, v)| v.iter().cloned()).collect();
         let optimizer = Adam::new(trainable_groups, ppo_spec.lr, ppo_spec.adam_eps)?;
         let game = config.game()?;
@@ -539,7 +552,7 @@ impl Trainer {
             m.insert("clause_weights/blender".into(), b.clause_weights()?.into());
         }
         append_line(&self.out.join("metrics.jsonl"), &serde_json::to_string(&m).unwrap_or_default())?;
-        if self.update % self.stage.checkpoint_every == 0 || self.finished() {
+        if self.update.is_multiple_of(self.stage.checkpoint_every) || self.finished() {
             self.checkpoint()?;
         }
         Ok(m)
@@ -761,7 +774,7 @@ fn run_loop(
     let mut paused = false;
     loop {
         if trainer.finished() || stop_at.is_some_and(|s| trainer.update >= s) {
-            if trainer.update % trainer.stage.checkpoint_every != 0 {
+            if !trainer.update.is_multiple_of(trainer.stage.checkpoint_every) {
                 let path = trainer.checkpoint()?;
                 let _ = events.send(Event::Checkpoint(path));
             }
@@ -787,19 +800,18 @@ fn run_loop(
                 }
                 continue;
             }
-            Some(Control::Resume) => {
-                if paused {
-                    paused = false;
-                    let _ = events.send(Event::Resumed);
-                }
+            Some(Control::Resume) if paused => {
+                paused = false;
+                let _ = events.send(Event::Resumed);
             }
+            Some(Control::Resume) => {}
             None => {}
         }
         if paused {
             continue;
         }
         let metrics = trainer.step()?;
-        if trainer.update % trainer.stage.checkpoint_every == 0 {
+        if trainer.update.is_multiple_of(trainer.stage.checkpoint_every) {
             let _ = events.send(Event::Checkpoint(trainer.out.join(LATEST)));
         }
         let _ = events.send(Event::Update(metrics));
@@ -845,4 +857,63 @@ impl TrainerHandle {
             None => Ok(()),
         }
     }
+}
+
+/// Training speed beside the speed of its environments alone (`groundrl bench train`).
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainBench {
+    /// The stage.
+    pub stage: u8,
+    /// Envs and processes stepping them.
+    pub envs: usize,
+    /// Processes stepping envs.
+    pub workers: usize,
+    /// Updates timed.
+    pub updates: usize,
+    /// Agent steps per second of training (rollout with the agent, and the PPO update).
+    pub train_sps: f64,
+    /// Agent steps per second of the same vector env stepped with random actions, in the same run.
+    pub env_sps: f64,
+    /// train_sps / env_sps.
+    pub ratio: f64,
+    /// Seconds per update spent in the rollout (envs and agent forward passes).
+    pub rollout_s: f64,
+    /// Seconds per update spent optimising.
+    pub learn_s: f64,
+}
+
+/// Times `updates` PPO updates of a run in `opts.out` (which should be a scratch folder), then
+/// the same vector env alone for as many agent steps; the two share the machine in one run.
+pub fn bench(opts: &TrainOptions, updates: usize) -> Result<TrainBench> {
+    let mut trainer = Trainer::new(opts)?;
+    let t = Instant::now();
+    let (mut rollout_s, mut learn_s) = (0.0, 0.0);
+    for _ in 0..updates.max(1) {
+        let m = trainer.step()?;
+        rollout_s += m.get("charts/rollout_s").and_then(|v| v.as_f64()).unwrap_or(0.0);
+        learn_s += m.get("charts/learn_s").and_then(|v| v.as_f64()).unwrap_or(0.0);
+    }
+    let train_s = t.elapsed().as_secs_f64();
+    let steps = trainer.global_step;
+    let n = trainer.config.spec.ppo.envs;
+    let mut rng = SplitMix64::new(7);
+    let t = Instant::now();
+    for _ in 0..(steps / n as u64) {
+        let actions: Vec<usize> = (0..n).map(|_| (rng.next_u64() % 18) as usize).collect();
+        trainer.envs.step(&actions)?;
+    }
+    let env_s = t.elapsed().as_secs_f64();
+    let updates = updates.max(1);
+    let (train_sps, env_sps) = (steps as f64 / train_s, steps as f64 / env_s);
+    Ok(TrainBench {
+        stage: trainer.stage_number,
+        envs: n,
+        workers: trainer.stage.workers,
+        updates,
+        train_sps,
+        env_sps,
+        ratio: train_sps / env_sps,
+        rollout_s: rollout_s / updates as f64,
+        learn_s: learn_s / updates as f64,
+    })
 }

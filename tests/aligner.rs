@@ -41,7 +41,7 @@ fn fitting_a_proxy_with_the_aligner_alone_reaches_the_proxy_entropy() {
 
 #[test]
 fn the_coefficient_anneals_as_eq_4_9() {
-    let spec = AlignerSpec { grid: 5, c_ca: 0.3, gamma_ca: 1.0, proxies: None };
+    let spec = AlignerSpec { grid: 5, c_ca: 0.3, gamma_ca: 1.0, ..Default::default() };
     let a = ConceptAligner::new(&spec, &Device::Cpu, DType::F32).unwrap();
     assert!((a.coefficient(0, 100) - 0.3).abs() < 1e-12);
     assert!((a.coefficient(50, 100) - 0.15).abs() < 1e-12);
@@ -93,7 +93,7 @@ fn misalignment_run(c_ca: f64) -> (f32, f32, f32) {
     let config = tiny_config(dir.path());
     let module = LogicModule::new(&config, Role::Policy, &Device::Cpu, DType::F32).unwrap();
     module.valuations.reseed(5).unwrap();
-    let spec = AlignerSpec { grid: 49, c_ca, gamma_ca: 0.0, proxies: None };
+    let spec = AlignerSpec { grid: 49, c_ca, gamma_ca: 0.0, ..Default::default() };
     let mut aligner = ConceptAligner::new(&spec, &Device::Cpu, DType::F32).unwrap();
     let h = 210.0;
     // An LLM-style proxy: the player overlaps the ladder (8×35 points) horizontally and vertically.
@@ -169,14 +169,12 @@ fn the_shipped_primitive_proxies_align_every_learned_predicate() {
             assert!(!learned.is_empty());
             assert_eq!(aligner.predicates().collect::<Vec<_>>(), { let mut l = learned.clone(); l.sort(); l }, "{game}");
             let entropy = aligner.proxy_entropy(&module.valuations).unwrap();
-            let mut opt = adam(module.valuations.varmap().all_vars(), 1e-2);
             let first = loss_value(&aligner, &module);
             assert!(first.is_finite() && entropy.is_finite());
-            for _ in 0..40 {
-                let loss = aligner.loss(&module.valuations).unwrap().unwrap();
-                opt.backward_step(&loss).unwrap();
-            }
+            // The warm-up fit: L_CA alone, 40 Adam steps.
+            let fitted = aligner.fit(&module.valuations, 40, 1e-2).unwrap().unwrap();
             let last = loss_value(&aligner, &module);
+            assert!((fitted - last).abs() < 1e-6);
             assert!(last.is_finite() && last < 0.7 * first, "{game} {learned:?}: L_CA {first} → {last}");
             assert!(last >= entropy - 1e-4, "L_CA {last} is bounded below by the proxy entropy {entropy}");
         }

@@ -155,3 +155,26 @@ fn train_and_eval_reject_bad_input_naming_it() {
     let (ok, _, err) = groundrl(&["eval", "--config", "kangaroo", "--valuation", "magic"]);
     assert!(!ok && err.contains("unknown valuation 'magic'"), "{err}");
 }
+
+#[test]
+fn proxies_serve_as_valuations_and_heatmaps_mark_the_ladders() {
+    // The primitive proxies of the config used directly as valuations (the LLM rows of Table 5.4).
+    let (ok, out, err) = groundrl(&[
+        "eval", "--config", "kangaroo", "--valuation", "proxy", "--episodes", "2", "--envs", "2", "--workers", "1",
+        "--set", "stage1.env.max_episode_steps=30", "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.lines().last().unwrap_or_default()).unwrap();
+    assert_eq!(v["episodes"], 2);
+    // BlendRL's on_ladder is 1 only within 4 points of a ladder's centre line: the heatmap shows
+    // narrow columns through the three ladders of level 1, marked O.
+    let (ok, out, err) = groundrl(&["heatmap", "--config", "kangaroo", "--valuation", "handcrafted", "--predicate", "on_ladder"]);
+    assert!(ok, "{err}");
+    assert!(out.starts_with("on_ladder (handcrafted)"), "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with('|')).map(|l| l.matches('O').count()).sum::<usize>(), 3, "{out}");
+    let full = out.lines().filter(|l| l.contains('@')).count();
+    assert!(full > 10, "{out}");
+    assert!(out.lines().all(|l| l.matches('@').count() <= 4), "{out}");
+    let (ok, _, err) = groundrl(&["heatmap", "--config", "kangaroo", "--valuation", "handcrafted", "--predicate", "nothing"]);
+    assert!(!ok && err.contains("on_ladder"), "{err}");
+}

@@ -28,6 +28,8 @@ enum Command {
     Train(TrainArgs),
     /// Evaluate an agent: mean ± std of return and goals per episode (Tables 5.4, 5.5).
     Eval(EvalArgs),
+    /// Heatmaps of an agent's spatial valuations over the first scene of a stage (Fig. 5.1).
+    Heatmap(HeatmapArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -84,7 +86,8 @@ struct EvalArgs {
     /// Game config, with --valuation: an untrained agent with replaced valuations.
     #[arg(long)]
     config: Option<String>,
-    /// With --config: handcrafted (BlendRL's valuation functions) or learned.
+    /// With --config: handcrafted (BlendRL's valuation functions), proxy (the config's
+    /// aligner.proxies used as valuations), proxy:DIR (grids DIR/<predicate>.json) or learned.
     #[arg(long)]
     valuation: Option<String>,
     /// The stage whose environment and actor are used.
@@ -110,8 +113,57 @@ struct EvalArgs {
     json: bool,
 }
 
+#[derive(clap::Args)]
+struct HeatmapArgs {
+    /// A run folder (its latest checkpoint).
+    #[arg(long, conflicts_with_all = ["config", "valuation"])]
+    run: Option<PathBuf>,
+    /// Game config, with --valuation (as for eval).
+    #[arg(long)]
+    config: Option<String>,
+    /// With --config: handcrafted, proxy, proxy:DIR or learned.
+    #[arg(long)]
+    valuation: Option<String>,
+    /// The stage whose first scene is used.
+    #[arg(long, default_value_t = 1)]
+    stage: u8,
+    /// Only these predicates (default: all spatial ones).
+    #[arg(long = "predicate")]
+    predicates: Vec<String>,
+    /// Seed of the scene.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Grid columns.
+    #[arg(long, default_value_t = 40)]
+    cols: usize,
+    /// Grid rows.
+    #[arg(long, default_value_t = 35)]
+    rows: usize,
+    /// Print JSON (one heatmap object per line) instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
 #[derive(Subcommand)]
 enum BenchCommand {
+    /// Training steps per second of a stage beside its envs alone, measured in the same run.
+    Train {
+        /// Game config: a YAML file or a built-in name.
+        #[arg(long, default_value = "kangaroo")]
+        config: String,
+        /// The stage (2 trains the CNN; without a stage-1 run its logic actor is untrained).
+        #[arg(long, default_value_t = 1)]
+        stage: u8,
+        /// PPO updates to time.
+        #[arg(long, default_value_t = 3)]
+        updates: usize,
+        /// Config overrides, KEY=VALUE.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Print one JSON object on the last line.
+        #[arg(long)]
+        json: bool,
+    },
     /// Env steps per second with object extraction and the stage-1 modifications, beside the
     /// bare emulator measured in the same run.
     Env {
@@ -181,6 +233,44 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     "{}: {:.0} steps/s with extraction and modifications ({} envs, {} workers), bare emulator {:.0} steps/s, ratio {:.3}",
                     r.game, r.steps_per_sec, r.envs, r.workers, r.raw_steps_per_sec, r.ratio
                 );
+            }
+            Ok(())
+        }
+        Command::Bench { command: BenchCommand::Train { config, stage, updates, set, json } } => {
+            let scratch = tempfile_dir()?;
+            let mut overrides = set.clone();
+            if stage == 2 {
+                // Nothing to load: the stage-2 bench times the learner, not a trained logic actor.
+                overrides.push("stage2.load=[]".into());
+            }
+            let info = groundrl::train::RunInfo { config, overrides, stage, from: None };
+            let opts = groundrl::train::TrainOptions { info, out: scratch.clone(), resume: false, worker_exe: Some(std::env::current_exe()?) };
+            let result = groundrl::train::bench(&opts, updates);
+            let _ = std::fs::remove_dir_all(&scratch);
+            let r = result?;
+            println!(
+                "stage {}: training {:.0} SPS, envs alone {:.0} SPS, ratio {:.3} ({} envs, {} processes; per update: rollout {:.1} s, learning {:.1} s)",
+                r.stage, r.train_sps, r.env_sps, r.ratio, r.envs, r.workers, r.rollout_s, r.learn_s
+            );
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+            }
+            Ok(())
+        }
+        Command::Heatmap(args) => {
+            let subject = subject(args.run.as_deref(), args.config.as_deref(), args.valuation.as_deref(), &[], args.stage)?;
+            let maps = subject.heatmaps(args.seed, args.cols, args.rows)?;
+            let chosen: Vec<_> = maps.iter().filter(|m| args.predicates.is_empty() || args.predicates.contains(&m.predicate)).collect();
+            if chosen.is_empty() {
+                let names: Vec<&str> = maps.iter().map(|m| m.predicate.as_str()).collect();
+                anyhow::bail!("no such spatial predicate; this agent has: {}", names.join(", "));
+            }
+            for m in chosen {
+                if args.json {
+                    println!("{}", serde_json::json!({"predicate": m.predicate, "source": m.source, "cols": m.cols, "rows": m.rows, "values": m.values, "references": m.references}));
+                } else {
+                    println!("{} ({}), references marked O:\n{}", m.predicate, m.source, m.to_ascii());
+                }
             }
             Ok(())
         }
@@ -299,16 +389,30 @@ fn progress_line(m: &groundrl::train::Metrics, total: usize) -> String {
     )
 }
 
-fn eval(args: EvalArgs) -> anyhow::Result<()> {
-    use groundrl::eval::{evaluate, EvalOptions, Subject};
-    let subject = match (&args.run, &args.config) {
-        (Some(run), _) => Subject::from_run(run, args.stage).with_context(|| format!("loading run {}", run.display()))?,
+/// A fresh scratch folder under the system's temporary folder.
+fn tempfile_dir() -> anyhow::Result<PathBuf> {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
+    let dir = std::env::temp_dir().join(format!("groundrl-bench-{}-{nanos}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    Ok(dir)
+}
+
+/// The agent of a run, or of a config with replaced valuations.
+fn subject(run: Option<&std::path::Path>, config: Option<&str>, valuation: Option<&str>, set: &[String], stage: u8) -> anyhow::Result<groundrl::eval::Subject> {
+    use groundrl::eval::Subject;
+    Ok(match (run, config) {
+        (Some(run), _) => Subject::from_run(run, stage).with_context(|| format!("loading run {}", run.display()))?,
         (None, Some(config)) => {
-            let valuation = args.valuation.as_deref().context("--config needs --valuation handcrafted|learned")?;
-            Subject::from_config(config, &args.set, valuation, args.stage)?
+            let valuation = valuation.context("--config needs --valuation handcrafted|proxy|proxy:DIR|learned")?;
+            Subject::from_config(config, set, valuation, stage)?
         }
-        (None, None) => anyhow::bail!("give --run RUN_FOLDER, or --config C --valuation handcrafted|learned"),
-    };
+        (None, None) => anyhow::bail!("give --run RUN_FOLDER, or --config C --valuation handcrafted|proxy|proxy:DIR|learned"),
+    })
+}
+
+fn eval(args: EvalArgs) -> anyhow::Result<()> {
+    use groundrl::eval::{evaluate, EvalOptions};
+    let subject = subject(args.run.as_deref(), args.config.as_deref(), args.valuation.as_deref(), &args.set, args.stage)?;
     let opts = EvalOptions {
         episodes: args.episodes,
         seed: args.seed,

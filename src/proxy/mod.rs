@@ -202,6 +202,20 @@ pub fn proxy_grid(config: &Config, predicate: &str, source: &ProxySource, k: usi
     }
 }
 
+/// The proxy grid the config's `aligner.proxies` gives `predicate` (from its folder or its map),
+/// or `None` when it gives none.
+pub fn configured_proxy(config: &Config, predicate: &str, k: usize, device: &Device) -> Result<Option<ProxyGrid>> {
+    match &config.spec.aligner.proxies {
+        None => Ok(None),
+        Some(ProxiesSpec::Folder(dir)) => {
+            let rel = format!("{}/{predicate}.json", dir.trim_end_matches('/'));
+            let (file, text) = config.read_relative("aligner.proxies", &rel)?;
+            Ok(Some(ProxyGrid::from_json(&file, &text, device)?))
+        }
+        Some(ProxiesSpec::Map(map)) => map.get(predicate).map(|source| proxy_grid(config, predicate, source, k, device)).transpose(),
+    }
+}
+
 /// Checks a config's `aligner.proxies` map when the config loads: every entry names a
 /// predicate some program uses (or a known built-in name, as for `valuations`), binary over
 /// objects, and every primitive finds the sizes it needs. Files are read when the aligner is
