@@ -32,7 +32,8 @@ use crate::config::Config;
 use crate::env::vector::{EnvOutput, VecEnv, VecEnvSnapshot, Workers};
 use crate::env::EnvSpec;
 use crate::error::{Error, Result};
-use crate::heatmap::{heatmap, Heatmap};
+use crate::heatmap::{heatmap, standalone_valuation, Heatmap, Standalone};
+use crate::valuation::ProxyGrid;
 use crate::layout::FEATURES;
 use crate::logic_policy::Role;
 use crate::ppo::{self, Adam};
@@ -168,6 +169,10 @@ pub enum Event {
     Checkpoint(PathBuf),
     /// Training is paused.
     Paused,
+    /// New proxies are in use, for this many predicates.
+    ProxiesReloaded(usize),
+    /// New proxies could not be loaded; the previous ones stay.
+    ProxiesRejected(String),
     /// Training goes on.
     Resumed,
     /// Training ended (all steps done or stopped).
@@ -187,8 +192,41 @@ pub struct Snapshot {
     pub policy_weights: Vec<(String, f32)>,
     /// Clause texts and weights of the blending program.
     pub blender_weights: Vec<(String, f32)>,
-    /// A heatmap of every learned valuation over the scene of env 0.
-    pub heatmaps: Vec<Heatmap>,
+    /// Per learned predicate (over the scene of env 0): the learned valuation, its proxy (when
+    /// the aligner has one) and BlendRL's hand-crafted valuation (when one exists).
+    pub concepts: Vec<Concept>,
+    /// Env 0's current screen.
+    pub frame: Option<Frame>,
+}
+
+/// The heatmaps of one spatial predicate (Fig. 5.1).
+#[derive(Debug, Clone)]
+pub struct Concept {
+    /// The predicate.
+    pub predicate: String,
+    /// The learned valuation.
+    pub learned: Heatmap,
+    /// Its proxy.
+    pub proxy: Option<Heatmap>,
+    /// The hand-crafted valuation.
+    pub handcrafted: Option<Heatmap>,
+}
+
+/// One env's screen with its objects and the agent's last action.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// RGB pixels, [210, 160, 3] row-major.
+    pub rgb: Vec<u8>,
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// The objects on it.
+    pub objects: Vec<crate::objects::GameObject>,
+    /// The ALE action taken last.
+    pub action: Option<usize>,
+    /// β at that step.
+    pub beta: Option<f32>,
 }
 
 /// Rollout buffers, time-major ([steps][envs]).
@@ -227,12 +265,16 @@ pub struct Trainer {
     pub global_step: u64,
     out: PathBuf,
     beta_trace: Vec<f32>,
+    last_action: Option<usize>,
     started: Instant,
     steps_at_start: u64,
     device: Device,
 }
 
 const LATEST: &str = "checkpoints/latest.safetensors";
+/// Heatmap resolution of snapshots: 4×6 scene points per cell.
+const HEATMAP_COLS: usize = 40;
+const HEATMAP_ROWS: usize = 35;
 
 impl Trainer {
     /// Creates a run in `opts.out` (or continues it with `opts.resume`).
@@ -331,6 +373,7 @@ impl Trainer {
             global_step: 0,
             out,
             beta_trace: Vec::new(),
+            last_action: None,
             started: Instant::now(),
             steps_at_start: 0,
             device,
@@ -421,6 +464,7 @@ impl Trainer {
             ro.values.extend_from_slice(&values);
             ro.betas.extend_from_slice(&betas);
             self.beta_trace.push(betas[0]);
+            self.last_action = actions.first().copied();
             let outputs = self.envs.step(&actions)?;
             self.global_step += n as u64;
             for (e, o) in outputs.iter().enumerate() {
@@ -558,6 +602,23 @@ impl Trainer {
         Ok(m)
     }
 
+    /// Re-reads the proxies of the config's `aligner.proxies` for every aligned program; all
+    /// or nothing: on error the previous proxies stay. Returns the number of aligned predicates.
+    pub fn reload_proxies(&mut self) -> Result<usize> {
+        let mut fresh = Vec::with_capacity(self.aligners.len());
+        for (role, _) in &self.aligners {
+            let module = match role {
+                Role::Policy => Some(&self.agent.policy),
+                Role::Blending => self.agent.blender.as_ref(),
+            };
+            if let Some(m) = module {
+                fresh.push((*role, ConceptAligner::from_config(&self.config, &m.valuations, &self.device, DType::F32)?));
+            }
+        }
+        self.aligners = fresh;
+        Ok(self.aligners.iter().map(|(_, a)| a.predicates().count()).sum())
+    }
+
     /// Writes `checkpoints/latest.safetensors` atomically.
     pub fn checkpoint(&mut self) -> Result<PathBuf> {
         let opt_state = self.optimizer.state()?;
@@ -614,16 +675,49 @@ impl Trainer {
     pub fn snapshot(&self) -> Result<Snapshot> {
         let rows = self.config.layout.num_rows();
         let scene = Tensor::from_slice(&self.next_state[..rows * FEATURES], (rows, FEATURES), &self.device)?;
-        let mut heatmaps = Vec::new();
-        let modules = std::iter::once(&self.agent.policy).chain(self.agent.blender.as_ref());
-        for module in modules {
+        let mut concepts = Vec::new();
+        let modules = [(Role::Policy, Some(&self.agent.policy)), (Role::Blending, self.agent.blender.as_ref())];
+        for (role, module) in modules {
+            let Some(module) = module else { continue };
             let set = &module.valuations;
+            let aligner = self.aligners.iter().find(|(r, _)| *r == role).map(|(_, a)| a);
             for (name, _) in set.learned() {
-                if let Some(v) = set.get(name) {
-                    heatmaps.push(heatmap(v, set.context(), &scene, 40, 52)?);
-                }
+                let Some(v) = set.get(name) else { continue };
+                let block = module.ground.extensional.iter().find(|b| b.name == name);
+                let proxy = match (aligner.and_then(|a| a.target(name).map(|t| (a.k(), t))), block) {
+                    (Some((k, target)), Some(block)) => {
+                        let grid = ProxyGrid::new(k, target.to_dtype(DType::F32)?.to_vec1()?, &self.device)?;
+                        let g = standalone_valuation(block, Standalone::Proxy(grid, "proxy".into()), &self.device)?;
+                        Some(heatmap(&g, set.context(), &scene, HEATMAP_COLS, HEATMAP_ROWS)?)
+                    }
+                    _ => None,
+                };
+                let handcrafted = match block {
+                    Some(block) => match standalone_valuation(block, Standalone::HandCrafted, &self.device) {
+                        Ok(g) => Some(heatmap(&g, set.context(), &scene, HEATMAP_COLS, HEATMAP_ROWS)?),
+                        Err(_) => None,
+                    },
+                    None => None,
+                };
+                concepts.push(Concept {
+                    predicate: name.to_string(),
+                    learned: heatmap(v, set.context(), &scene, HEATMAP_COLS, HEATMAP_ROWS)?,
+                    proxy,
+                    handcrafted,
+                });
             }
         }
+        let frame = match self.envs.view_first() {
+            Ok((rgb, objects)) => Some(Frame {
+                rgb,
+                width: crate::emulator::SCREEN_WIDTH,
+                height: crate::emulator::SCREEN_HEIGHT,
+                objects,
+                action: self.last_action,
+                beta: self.beta_trace.last().copied(),
+            }),
+            Err(_) => None,
+        };
         let weights = |m: &crate::logic_policy::LogicModule| -> Result<Vec<(String, f32)>> {
             Ok(m.clause_texts().into_iter().zip(m.clause_weights()?).collect())
         };
@@ -635,7 +729,8 @@ impl Trainer {
                 Some(b) => weights(b)?,
                 None => Vec::new(),
             },
-            heatmaps,
+            concepts,
+            frame,
         })
     }
 }
@@ -691,12 +786,17 @@ pub fn read_metrics(run: &Path) -> Result<Vec<Metrics>> {
 /// Messages to a running trainer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Control {
-    /// Stop after the current update (a checkpoint is written).
+    /// Pause after the current update.
     Pause,
     /// Go on.
     Resume,
     /// Stop after the current update and write a checkpoint.
     Stop,
+    /// Write a checkpoint after the current update.
+    Checkpoint,
+    /// Re-read the proxies named by the config (e.g. an edited grid file) and align to them
+    /// from the next update; a proxy that fails to load keeps the previous ones.
+    ReloadProxies,
 }
 
 /// A trainer running on a background thread.
@@ -726,7 +826,13 @@ pub fn spawn(opts: &TrainOptions, max_updates: Option<usize>) -> Result<TrainerH
     let thread = std::thread::Builder::new()
         .name("groundrl-trainer".into())
         .spawn(move || -> Result<()> {
-            let mut trainer = match Trainer::new(&opts) {
+            let mut trainer = match Trainer::new(&opts).and_then(|t| {
+                let snap = t.snapshot()?;
+                if let Ok(mut s) = slot.lock() {
+                    *s = Some(snap);
+                }
+                Ok(t)
+            }) {
                 Ok(t) => {
                     let _ = ready_tx.send(Ok((t.out.clone(), t.total_updates(), t.update)));
                     t
@@ -770,7 +876,6 @@ fn run_loop(
         }
         Ok(())
     };
-    publish(trainer)?;
     let mut paused = false;
     loop {
         if trainer.finished() || stop_at.is_some_and(|s| trainer.update >= s) {
@@ -805,6 +910,22 @@ fn run_loop(
                 let _ = events.send(Event::Resumed);
             }
             Some(Control::Resume) => {}
+            Some(Control::Checkpoint) => {
+                let path = trainer.checkpoint()?;
+                let _ = events.send(Event::Checkpoint(path));
+                continue;
+            }
+            Some(Control::ReloadProxies) => {
+                match trainer.reload_proxies() {
+                    Ok(n) => {
+                        let _ = events.send(Event::ProxiesReloaded(n));
+                    }
+                    Err(e) => {
+                        let _ = events.send(Event::ProxiesRejected(e.to_string()));
+                    }
+                }
+                continue;
+            }
             None => {}
         }
         if paused {
@@ -828,6 +949,16 @@ impl TrainerHandle {
     /// Resumes a paused trainer.
     pub fn resume(&self) {
         let _ = self.control.send(Control::Resume);
+    }
+
+    /// Asks for a checkpoint after the current update.
+    pub fn save_checkpoint(&self) {
+        let _ = self.control.send(Control::Checkpoint);
+    }
+
+    /// Asks the trainer to re-read its proxies (see [`Control::ReloadProxies`]).
+    pub fn reload_proxies(&self) {
+        let _ = self.control.send(Control::ReloadProxies);
     }
 
     /// Asks the trainer to stop after the current update (a checkpoint is written).

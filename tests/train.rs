@@ -35,6 +35,20 @@ fn comparable(m: &Metrics) -> Metrics {
 
 fn run_to_end(opts: &TrainOptions, max_updates: Option<usize>) -> Vec<Event> {
     let handle = spawn(opts, max_updates).unwrap();
+    // The views' snapshot: heatmaps of the learned valuations with their proxy and BlendRL's
+    // hand-crafted valuation, clause weights and env 0's screen.
+    let snap = handle.snapshot().expect("a snapshot is published before the first update");
+    let names: Vec<&str> = snap.concepts.iter().map(|c| c.predicate.as_str()).collect();
+    assert_eq!(names, ["on_ladder", "left_of_ladder", "right_of_ladder"]);
+    for c in &snap.concepts {
+        assert!(c.proxy.is_some() && c.handcrafted.is_some(), "{}", c.predicate);
+        assert_eq!(c.learned.values.len(), c.learned.cols * c.learned.rows);
+        assert_eq!(c.learned.references.len(), 3, "three ladders on level 1");
+    }
+    assert_eq!(snap.policy_weights.len(), 3);
+    let frame = snap.frame.as_ref().expect("env 0 runs in this process");
+    assert_eq!(frame.rgb.len(), 210 * 160 * 3);
+    assert!(frame.objects.iter().any(|o| o.category == "Player"));
     let mut events = Vec::new();
     loop {
         match handle.next_event(std::time::Duration::from_secs(120)) {

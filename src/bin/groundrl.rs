@@ -360,7 +360,8 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
                 eprintln!();
                 anyhow::bail!("training failed: {e}");
             }
-            Some(Event::Paused | Event::Resumed) | None => {}
+            Some(Event::ProxiesRejected(e)) => tracing::warn!("new proxies rejected: {e}"),
+            Some(Event::Paused | Event::Resumed | Event::ProxiesReloaded(_)) | None => {}
         }
     }
     eprintln!();

@@ -336,6 +336,15 @@ impl VecEnv {
         self.n == 0
     }
 
+    /// What env 0 (always stepped in this process) shows now: its RGB screen
+    /// [210, 160, 3] and its objects, for views.
+    pub fn view_first(&self) -> Result<(Vec<u8>, Vec<crate::objects::GameObject>)> {
+        let slot = self.local.slots.first().ok_or_else(|| Error::Invalid("no env in this process".into()))?;
+        let screen = slot.env.emulator().screen_rgb()?;
+        let objects = slot.env.objects().iter().flatten().cloned().collect();
+        Ok((screen, objects))
+    }
+
     /// Resets all envs; returns their first states (and frames).
     pub fn reset(&mut self) -> Result<Vec<EnvOutput>> {
         for w in self.workers.iter_mut() {
