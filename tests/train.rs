@@ -135,3 +135,49 @@ fn a_run_folder_is_never_overwritten() {
     let err = Trainer::new(&changed).err().expect("a changed config must be refused").to_string();
     assert!(err.contains("resolves differently"), "{err}");
 }
+
+/// The values of a parameter group, by name.
+fn group_values(agent: &groundrl::agent::Agent, group: &str) -> Vec<(String, Vec<f32>)> {
+    let groups = agent.groups();
+    let map = groups.iter().find(|(g, _)| *g == group).unwrap_or_else(|| panic!("no group {group}")).1;
+    let data = map.data().lock().unwrap();
+    let mut v: Vec<(String, Vec<f32>)> =
+        data.iter().map(|(k, var)| (k.clone(), var.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap())).collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+#[test]
+fn stage_two_loads_and_freezes_the_stage_one_logic_actor() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dir.path().join("stage1");
+    let mut opts = options(&one, 1);
+    opts.info.overrides.push("stage1.total_steps=64".into());
+    run_to_end(&opts, None);
+    let stage1 = groundrl::eval::Subject::from_run(&one, 1).unwrap();
+    let learned = group_values(&stage1.agent, "valuations");
+
+    let two = dir.path().join("stage2");
+    let overrides = ["ppo.envs=2", "ppo.steps=8", "ppo.minibatches=2", "ppo.epochs=1", "stage2.total_steps=32", "stage2.workers=1"];
+    let opts2 = TrainOptions {
+        info: RunInfo { config: "kangaroo".into(), overrides: overrides.iter().map(|s| s.to_string()).collect(), stage: 2, from: Some(one.clone()) },
+        out: two.clone(),
+        resume: false,
+        worker_exe: None,
+    };
+    let mut trainer = Trainer::new(&opts2).unwrap();
+    assert_eq!(group_values(&trainer.agent, "valuations"), learned, "stage 2 starts from the stage-1 valuations");
+    let neural_before = group_values(&trainer.agent, "neural");
+    let blender_before = group_values(&trainer.agent, "blender_valuations");
+    let m = trainer.step().unwrap();
+    assert!(m["charts/blend_beta"].as_f64().unwrap() > 0.0, "the blender mixes in the neural policy: {m:?}");
+    assert_eq!(group_values(&trainer.agent, "valuations"), learned, "frozen in stage 2");
+    assert_ne!(group_values(&trainer.agent, "neural"), neural_before, "the CNN trains");
+    assert_ne!(group_values(&trainer.agent, "blender_valuations"), blender_before, "the blender's close_by_* train");
+    // Without --from, stage 2 says what it needs.
+    let mut lone = opts2.clone();
+    lone.info.from = None;
+    lone.out = dir.path().join("lone");
+    let err = Trainer::new(&lone).err().expect("stage 2 needs a stage-1 run").to_string();
+    assert!(err.contains("--from"), "{err}");
+}
