@@ -34,6 +34,8 @@ pub struct EpisodeResult {
     pub game_return: f64,
     /// Goals reached.
     pub goals: u32,
+    /// Seaquest: divers picked up (the thesis' Seaquest goals); 0 in Kangaroo.
+    pub divers: u32,
     /// Agent steps.
     pub length: u32,
     /// Share of its steps with β < 0.5.
@@ -53,6 +55,10 @@ pub struct EvalReport {
     pub goals_mean: f64,
     /// Standard deviation of the goals.
     pub goals_std: f64,
+    /// Mean divers picked up per episode (Seaquest; what Table 5.4 counts as its goals).
+    pub divers_mean: f64,
+    /// Standard deviation of the divers picked up.
+    pub divers_std: f64,
     /// Share of all steps with β < 0.5.
     pub logic_share: f64,
     /// Mean episode length in agent steps.
@@ -221,6 +227,7 @@ pub fn evaluate(subject: &Subject, opts: &EvalOptions) -> Result<EvalReport> {
                 done[e].push(EpisodeResult {
                     game_return: ep.game_return,
                     goals: ep.goals,
+                    divers: ep.divers,
                     length: ep.length,
                     logic_share: f64::from(logic_steps[e]) / f64::from(ep.length.max(1)),
                 });
@@ -231,6 +238,7 @@ pub fn evaluate(subject: &Subject, opts: &EvalOptions) -> Result<EvalReport> {
     let per_episode: Vec<EpisodeResult> = done.into_iter().flatten().collect();
     let (return_mean, return_std) = mean_std(per_episode.iter().map(|e| e.game_return));
     let (goals_mean, goals_std) = mean_std(per_episode.iter().map(|e| f64::from(e.goals)));
+    let (divers_mean, divers_std) = mean_std(per_episode.iter().map(|e| f64::from(e.divers)));
     let (length_mean, _) = mean_std(per_episode.iter().map(|e| f64::from(e.length)));
     Ok(EvalReport {
         episodes: per_episode.len(),
@@ -238,6 +246,8 @@ pub fn evaluate(subject: &Subject, opts: &EvalOptions) -> Result<EvalReport> {
         return_std,
         goals_mean,
         goals_std,
+        divers_mean,
+        divers_std,
         logic_share: total_logic as f64 / total_steps.max(1) as f64,
         length_mean,
         per_episode,

@@ -584,6 +584,9 @@ impl Trainer {
         m.insert("charts/episodic_reward".into(), mean(&|e| e.reward));
         m.insert("charts/episodic_length".into(), mean(&|e| f64::from(e.length)));
         m.insert("charts/goals".into(), mean(&|e| f64::from(e.goals)));
+        if self.config.game()? == crate::objects::Game::Seaquest {
+            m.insert("charts/divers".into(), mean(&|e| f64::from(e.divers)));
+        }
         m.insert("charts/blend_beta".into(), num(ro.betas.iter().map(|&b| f64::from(b)).sum::<f64>() / ro.betas.len() as f64));
         for (k, v) in sums {
             m.insert(k.into(), num(v / count));

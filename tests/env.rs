@@ -15,12 +15,14 @@ fn fixture(name: &str) -> Vec<Value> {
     std::io::BufReader::new(f).lines().map(|l| serde_json::from_str(&l.unwrap()).unwrap()).collect()
 }
 
-/// Replays a recorded run; returns the agent steps at which a goal was counted.
-fn replay(name: &str, game: Game, mods: Vec<Modification>, spec: EnvSpec) -> Vec<usize> {
+/// Replays a recorded run; returns the agent steps at which a goal was counted, and those at
+/// which a diver was picked up.
+fn replay(name: &str, game: Game, mods: Vec<Modification>, spec: EnvSpec) -> (Vec<usize>, Vec<usize>) {
     let lines = fixture(name);
     let seed = lines[0]["seed"].as_u64().unwrap();
     let mut env = AtariEnv::with_modifications(game, &EnvSpec { hud: true, ..spec }, seed, mods).unwrap();
     let mut goals = Vec::new();
+    let mut divers = Vec::new();
     let mut step = 0;
     for (n, line) in lines.iter().enumerate().skip(1) {
         if line["kind"] == "reset" {
@@ -33,6 +35,7 @@ fn replay(name: &str, game: Game, mods: Vec<Modification>, spec: EnvSpec) -> Vec
             if r.goals > 0 {
                 goals.push(step);
             }
+            divers.extend(std::iter::repeat_n(step, r.divers as usize));
         }
         let want: Vec<u8> = line["ram"].as_array().unwrap().iter().map(|b| b.as_u64().unwrap() as u8).collect();
         assert_eq!(env.ram().to_vec(), want, "{name} line {}: RAM", n + 1);
@@ -41,7 +44,7 @@ fn replay(name: &str, game: Game, mods: Vec<Modification>, spec: EnvSpec) -> Vec
             assert_eq!(got.as_ref().map(|o| o.x), want.get(1).and_then(Value::as_i64).map(|x| x as i32), "{name} line {} slot {slot}", n + 1);
         }
     }
-    goals
+    (goals, divers)
 }
 
 #[test]
@@ -56,8 +59,9 @@ fn kangaroo_levels_and_the_scripted_climb_match_hackatari() {
         Modification::ChangeLevel(0),
     ];
     let spec = EnvSpec { reward: RewardMode::Shaped { goal: 20.0, points: 1.0 }, ..Default::default() };
-    let goals = replay("kangaroo_scripted_child", Game::Kangaroo, mods, spec);
+    let (goals, divers) = replay("kangaroo_scripted_child", Game::Kangaroo, mods, spec);
     assert_eq!(goals, vec![357], "the child is reached once, at step 357 of the scripted run");
+    assert!(divers.is_empty());
 }
 
 #[test]
@@ -66,8 +70,10 @@ fn seaquest_modifications_and_the_scripted_rescue_match_hackatari() {
     let hack_disable = Modification::DisableEnemies { missiles: false };
     replay("seaquest_stage1_s0", Game::Seaquest, vec![hack_disable], EnvSpec::default());
     replay("seaquest_oxygen_s1", Game::Seaquest, vec![Modification::UnlimitedOxygen], EnvSpec::default());
-    let goals = replay("seaquest_scripted_rescue", Game::Seaquest, vec![hack_disable, Modification::UnlimitedOxygen], EnvSpec::default());
+    let (goals, divers) = replay("seaquest_scripted_rescue", Game::Seaquest, vec![hack_disable, Modification::UnlimitedOxygen], EnvSpec::default());
     assert_eq!(goals, vec![398], "six divers surfaced once, at step 398 of the scripted run");
+    assert_eq!(divers.len(), 6, "six divers picked up on the way: {divers:?}");
+    assert!(divers.windows(2).all(|w| w[0] < w[1]) && divers[5] < 398, "{divers:?}");
 }
 
 #[test]

@@ -422,8 +422,13 @@ fn eval(args: EvalArgs) -> anyhow::Result<()> {
         workers: args.workers,
     };
     let report = evaluate(&subject, &opts)?;
+    let divers = if subject.config.spec.game == "seaquest" {
+        format!(", divers picked up {:.2} ± {:.2}", report.divers_mean, report.divers_std)
+    } else {
+        String::new()
+    };
     println!(
-        "{} episodes: return {:.1} ± {:.1}, goals {:.2} ± {:.2}, logic share {:.3}, mean length {:.0}",
+        "{} episodes: return {:.1} ± {:.1}, goals {:.2} ± {:.2}{divers}, logic share {:.3}, mean length {:.0}",
         report.episodes, report.return_mean, report.return_std, report.goals_mean, report.goals_std, report.logic_share, report.length_mean
     );
     if args.json {

@@ -169,6 +169,8 @@ pub struct StepResult {
     pub goals: u32,
     /// Goals reached so far in the episode (the step info's goals counter).
     pub episode_goals: u32,
+    /// Seaquest: divers picked up in this step; 0 in Kangaroo.
+    pub divers: u32,
     /// The game itself is over (with `episodic_life`, `terminated` also marks a lost life).
     pub game_over: bool,
 }
@@ -177,6 +179,7 @@ pub struct StepResult {
 struct EnvStep {
     reward: i32,
     goal: bool,
+    divers: u32,
     game_over: bool,
     truncated: bool,
     lives: i32,
@@ -397,12 +400,13 @@ impl AtariEnv {
 
     /// One agent step with ALE action `action` (held for `action_repeat` env steps).
     pub fn step(&mut self, action: usize) -> Result<StepResult> {
-        let mut out = StepResult { reward: 0.0, game_reward: 0, terminated: false, truncated: false, goals: 0, episode_goals: 0, game_over: false };
+        let mut out = StepResult { reward: 0.0, game_reward: 0, terminated: false, truncated: false, goals: 0, episode_goals: 0, divers: 0, game_over: false };
         for _ in 0..self.spec.action_repeat {
             let step = self.env_step(action)?;
             let (game_reward, goal) = (step.reward, step.goal);
             out.game_reward += game_reward;
             out.goals += u32::from(goal);
+            out.divers += step.divers;
             out.reward += match self.spec.reward {
                 RewardMode::Game if self.spec.clip_reward => f64::from(game_reward.signum()),
                 RewardMode::Game => game_reward as f64,
@@ -452,7 +456,7 @@ impl AtariEnv {
         self.ram = f.ram;
         self.push_observation(&f.screens);
         self.detector.detect(&self.ram);
-        Ok(EnvStep { reward: f.reward, goal: self.goal_reached(&prev), game_over: f.game_over, truncated: f.truncated, lives: f.lives })
+        Ok(EnvStep { reward: f.reward, goal: self.goal_reached(&prev), divers: self.divers_collected(&prev), game_over: f.game_over, truncated: f.truncated, lives: f.lives })
     }
 
     /// Pushes the observation of a step's last two screens (oldest first) onto the stack.
@@ -483,6 +487,14 @@ impl AtariEnv {
         match self.game {
             Game::Kangaroo => self.ram[16] == 0 && prev[16] != 0,
             Game::Seaquest => self.ram[97] == 13 && prev[97] > 13 && self.ram[62] == 6,
+        }
+    }
+
+    /// Seaquest: divers picked up since `prev` (the collected-divers count, RAM[62], goes up).
+    fn divers_collected(&self, prev: &[u8; 128]) -> u32 {
+        match self.game {
+            Game::Kangaroo => 0,
+            Game::Seaquest => u32::from(self.ram[62].saturating_sub(prev[62]).min(6)),
         }
     }
 

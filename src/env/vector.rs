@@ -27,6 +27,8 @@ pub struct EpisodeStats {
     pub length: u32,
     /// Goals reached.
     pub goals: u32,
+    /// Seaquest: divers picked up (what Table 5.4 counts as Seaquest's goals); 0 in Kangaroo.
+    pub divers: u32,
 }
 
 /// One env's result of a vector step.
@@ -82,10 +84,10 @@ struct SlotSnapshot {
 }
 
 /// The first bytes of a serialised vector env snapshot; the version is part of it.
-const VEC_SNAPSHOT_MAGIC: &[u8] = b"groundrl-vecenv-snapshot/1\n";
+const VEC_SNAPSHOT_MAGIC: &[u8] = b"groundrl-vecenv-snapshot/2\n";
 
 /// Bytes of encoded episode statistics.
-const STATS_LEN: usize = 8 + 8 + 4 + 4;
+const STATS_LEN: usize = 8 + 8 + 4 + 4 + 4;
 
 /// The most bytes one env snapshot may have (a guard against corrupted lengths).
 const MAX_ENV_SNAPSHOT: usize = 1 << 28;
@@ -96,13 +98,14 @@ fn encode_stats(e: &EpisodeStats) -> [u8; STATS_LEN] {
     b[8..16].copy_from_slice(&e.game_return.to_le_bytes());
     b[16..20].copy_from_slice(&e.length.to_le_bytes());
     b[20..24].copy_from_slice(&e.goals.to_le_bytes());
+    b[24..28].copy_from_slice(&e.divers.to_le_bytes());
     b
 }
 
 fn decode_stats(b: &[u8; STATS_LEN]) -> EpisodeStats {
     let f64_at = |i: usize| f64::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3], b[i + 4], b[i + 5], b[i + 6], b[i + 7]]);
     let u32_at = |i: usize| u32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
-    EpisodeStats { reward: f64_at(0), game_return: f64_at(8), length: u32_at(16), goals: u32_at(20) }
+    EpisodeStats { reward: f64_at(0), game_return: f64_at(8), length: u32_at(16), goals: u32_at(20), divers: u32_at(24) }
 }
 
 impl VecEnvSnapshot {
@@ -198,7 +201,7 @@ struct Slot {
 }
 
 fn zero_stats() -> EpisodeStats {
-    EpisodeStats { reward: 0.0, game_return: 0.0, length: 0, goals: 0 }
+    EpisodeStats { reward: 0.0, game_return: 0.0, length: 0, goals: 0, divers: 0 }
 }
 
 struct Local {
@@ -257,6 +260,7 @@ impl Local {
                 s.stats.game_return += r.game_reward as f64;
                 s.stats.length += 1;
                 s.stats.goals += r.goals;
+                s.stats.divers += r.divers;
                 let done = r.terminated || r.truncated;
                 let finished = r.game_over || r.truncated;
                 let episode = finished.then(|| std::mem::replace(&mut s.stats, zero_stats()));
@@ -520,14 +524,14 @@ fn read_status(w: &mut Worker) -> Result<()> {
 
 fn read_output(w: &mut Worker, rows: usize, frame_len: usize) -> Result<EnvOutput> {
     read_status(w)?;
-    let mut head = [0u8; 4 + 1 + 4 + 8 + 8 + 4 + 4];
+    let mut head = [0u8; 4 + 1 + 4];
     read_exact(w, &mut head)?;
     let reward = f32::from_le_bytes([head[0], head[1], head[2], head[3]]);
     let flags = head[4];
     let goals = u32::from_le_bytes([head[5], head[6], head[7], head[8]]);
-    let f64_at = |i: usize| f64::from_le_bytes(head[i..i + 8].try_into().unwrap_or([0; 8]));
-    let u32_at = |i: usize| u32::from_le_bytes(head[i..i + 4].try_into().unwrap_or([0; 4]));
-    let episode = (flags & 4 != 0).then(|| EpisodeStats { reward: f64_at(9), game_return: f64_at(17), length: u32_at(25), goals: u32_at(29) });
+    let mut stats = [0u8; STATS_LEN];
+    read_exact(w, &mut stats)?;
+    let episode = (flags & 4 != 0).then(|| decode_stats(&stats));
     let mut buf = vec![0u8; rows * 16];
     read_exact(w, &mut buf)?;
     let state = buf.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
@@ -589,11 +593,7 @@ fn write_output(out: &mut impl Write, o: EnvOutput) -> std::io::Result<()> {
     let flags = u8::from(o.terminated) | (u8::from(o.truncated) << 1) | (u8::from(o.episode.is_some()) << 2) | (u8::from(o.frames.is_some()) << 3);
     out.write_all(&[flags])?;
     out.write_all(&o.goals.to_le_bytes())?;
-    let e = o.episode.unwrap_or_else(zero_stats);
-    out.write_all(&e.reward.to_le_bytes())?;
-    out.write_all(&e.game_return.to_le_bytes())?;
-    out.write_all(&e.length.to_le_bytes())?;
-    out.write_all(&e.goals.to_le_bytes())?;
+    out.write_all(&encode_stats(&o.episode.unwrap_or_else(zero_stats)))?;
     for v in o.state {
         out.write_all(&v.to_le_bytes())?;
     }
