@@ -56,7 +56,7 @@ fn drive(env: &mut AtariEnv, acts: &[usize]) -> (Vec<Record>, usize) {
         if done {
             env.reset().unwrap();
             resets += 1;
-            out.push((StepResult { reward: -1.0, game_reward: 0, terminated: false, truncated: false, goals: 0, episode_goals: 0, game_over: false }, env.objects().to_vec(), env.ram().to_vec(), env.observation()));
+            out.push((StepResult { reward: -1.0, game_reward: 0, terminated: false, truncated: false, goals: 0, episode_goals: 0, divers: 0, game_over: false }, env.objects().to_vec(), env.ram().to_vec(), env.observation()));
         }
     }
     (out, resets)
