@@ -74,6 +74,9 @@ pub enum Error {
     /// An argument given through the API is invalid.
     #[error("{0}")]
     Invalid(String),
+    /// The terminal could not be set up, read or drawn on (the TUI).
+    #[error("terminal: {0}")]
+    Terminal(String),
     /// An error of the tensor library.
     #[error(transparent)]
     Candle(#[from] candle_core::Error),

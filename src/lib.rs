@@ -26,6 +26,7 @@ pub mod proxy;
 pub mod reasoning;
 pub mod rng;
 pub mod train;
+pub mod tui;
 pub mod valuation;
 
 pub use error::{Error, Result};
