@@ -13,8 +13,9 @@ use groundrl::grounding::ProgramSummary;
 #[derive(Parser)]
 #[command(name = "groundrl", version, about)]
 struct Cli {
+    /// Without a command: `groundrl tui` (Kangaroo stage 1 on the built-in config).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
@@ -26,6 +27,8 @@ enum Command {
     },
     /// Train a stage of the two-stage pipeline (Section 5.1.3) into a run folder.
     Train(TrainArgs),
+    /// Train with the terminal UI: concept heatmaps, β, clause weights, curves and the game.
+    Tui(TuiArgs),
     /// Evaluate an agent: mean ± std of return and goals per episode (Tables 5.4, 5.5).
     Eval(EvalArgs),
     /// Heatmaps of an agent's spatial valuations over the first scene of a stage (Fig. 5.1).
@@ -70,9 +73,34 @@ struct TrainArgs {
     /// The stage-1 run whose logic actor and valuations stage 2 loads.
     #[arg(long)]
     from: Option<PathBuf>,
-    /// Progress line instead of the terminal UI.
+    /// Progress line instead of the terminal UI (also when stdout is not a terminal).
     #[arg(long)]
     headless: bool,
+    /// Config overrides, KEY=VALUE with dotted keys (e.g. --set ppo.envs=8).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(clap::Args, Default)]
+struct TuiArgs {
+    /// Game config: a YAML file or a built-in name (kangaroo, seaquest).
+    #[arg(long, default_value = "kangaroo")]
+    config: String,
+    /// Training stage: 1 or 2.
+    #[arg(long, default_value_t = 1)]
+    stage: u8,
+    /// Continue this run folder from its last checkpoint.
+    #[arg(long, conflicts_with = "out")]
+    run: Option<PathBuf>,
+    /// Run folder of a fresh run (default: runs/GAME-stageN-SEED-TIME).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Agent steps of the stage (overrides stageN.total_steps).
+    #[arg(long)]
+    steps: Option<u64>,
+    /// The stage-1 run whose logic actor and valuations stage 2 loads.
+    #[arg(long)]
+    from: Option<PathBuf>,
     /// Config overrides, KEY=VALUE with dotted keys (e.g. --set ppo.envs=8).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
@@ -204,7 +232,15 @@ enum LogicCommand {
 fn main() -> ExitCode {
     // Progress (e.g. provisioning the Python side) is shown at level info unless RUST_LOG says otherwise.
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).without_time().init();
+    // While the terminal UI is up, log lines would tear its screen: they are dropped then.
+    let writer = || -> Box<dyn std::io::Write> {
+        if TUI_ACTIVE.load(std::sync::atomic::Ordering::SeqCst) {
+            Box::new(std::io::sink())
+        } else {
+            Box::new(std::io::stderr())
+        }
+    };
+    tracing_subscriber::fmt().with_env_filter(filter).with_writer(writer).without_time().init();
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -215,7 +251,10 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return tui(TuiArgs { config: "kangaroo".into(), stage: 1, ..TuiArgs::default() });
+    };
+    match command {
         Command::Bench { command: BenchCommand::Env { game, steps, workers, envs, frames, json } } => {
             let game = groundrl::objects::Game::from_name(&game)
                 .with_context(|| format!("unknown game '{game}'; games: kangaroo, seaquest"))?;
@@ -275,6 +314,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Train(args) => train(args),
+        Command::Tui(args) => tui(args),
         Command::Eval(args) => eval(args),
         Command::EnvWorker => {
             let out = groundrl::env::vector::protocol_stdout()?;
@@ -305,6 +345,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// Set while the terminal UI owns the screen.
+static TUI_ACTIVE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 extern "C" fn on_sigint(_: libc::c_int) {
@@ -316,30 +359,111 @@ extern "C" fn on_sigint(_: libc::c_int) {
     }
 }
 
-fn train(args: TrainArgs) -> anyhow::Result<()> {
-    use groundrl::train::{spawn, Event, RunInfo, TrainOptions};
-    let mut overrides = args.set.clone();
-    if let Some(steps) = args.steps {
-        overrides.push(format!("stage{}.total_steps={steps}", args.stage));
+/// What starting a run needs, shared by `train` and `tui`.
+struct Start<'a> {
+    config: &'a str,
+    stage: u8,
+    steps: Option<u64>,
+    out: Option<&'a PathBuf>,
+    resume: bool,
+    from: Option<&'a PathBuf>,
+    set: &'a [String],
+}
+
+/// Loads the config and picks the run folder.
+fn prepare(s: &Start) -> anyhow::Result<(Config, groundrl::train::TrainOptions)> {
+    use groundrl::train::{RunInfo, TrainOptions};
+    let mut overrides = s.set.to_vec();
+    if let Some(steps) = s.steps {
+        overrides.push(format!("stage{}.total_steps={steps}", s.stage));
     }
-    let config = Config::load_with_overrides(&args.config, &overrides).with_context(|| format!("loading config '{}'", args.config))?;
-    let out = match (&args.out, args.resume) {
+    let config = Config::load_with_overrides(s.config, &overrides).with_context(|| format!("loading config '{}'", s.config))?;
+    let out = match (s.out, s.resume) {
         (Some(out), _) => out.clone(),
         (None, true) => anyhow::bail!("--resume needs --out RUN_FOLDER"),
         (None, false) => {
             let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-            PathBuf::from(format!("runs/{}-stage{}-seed{}-{secs}", config.spec.game, args.stage, config.spec.ppo.seed))
+            PathBuf::from(format!("runs/{}-stage{}-seed{}-{secs}", config.spec.game, s.stage, config.spec.ppo.seed))
         }
     };
-    if !args.headless {
-        tracing::warn!("the terminal UI is not built yet (issue 7); showing the headless progress line");
-    }
-    let info = RunInfo { config: args.config.clone(), overrides, stage: args.stage, from: args.from.clone() };
-    let opts = TrainOptions { info, out: out.clone(), resume: args.resume, worker_exe: Some(std::env::current_exe()?) };
+    let info = RunInfo { config: s.config.to_string(), overrides, stage: s.stage, from: s.from.cloned() };
+    let opts = TrainOptions { info, out, resume: s.resume, worker_exe: Some(std::env::current_exe()?) };
+    Ok((config, opts))
+}
+
+fn install_sigint() {
     // SAFETY: installing a handler that only stores to an atomic.
     unsafe {
         libc::signal(libc::SIGINT, on_sigint as *const () as libc::sighandler_t);
     }
+}
+
+fn tui(args: TuiArgs) -> anyhow::Result<()> {
+    let start = Start {
+        config: &args.config,
+        stage: args.stage,
+        steps: args.steps,
+        out: args.run.as_ref().or(args.out.as_ref()),
+        resume: args.run.is_some(),
+        from: args.from.as_ref(),
+        set: &args.set,
+    };
+    let (config, opts) = prepare(&start)?;
+    open_tui(&config, &opts)
+}
+
+/// Starts training and shows it in the terminal UI until it ends.
+fn open_tui(config: &Config, opts: &groundrl::train::TrainOptions) -> anyhow::Result<()> {
+    use groundrl::tui::{editable_proxies, App, RunLabel};
+    use std::io::IsTerminal;
+    if !std::io::stdout().is_terminal() {
+        anyhow::bail!("the terminal UI needs a terminal; use `groundrl train --headless` for a progress line");
+    }
+    let stage = opts.info.stage;
+    eprintln!("starting {} stage {} into {} …", config.spec.game, stage, opts.out.display());
+    install_sigint();
+    let handle = groundrl::train::spawn(opts, None)?;
+    let total_steps = if stage == 1 { config.spec.stage1.total_steps } else { config.spec.stage2.total_steps };
+    let label = RunLabel {
+        game: config.spec.game.clone(),
+        stage,
+        total_updates: handle.total_updates,
+        first_update: handle.first_update,
+        total_steps,
+        out: handle.out.clone(),
+    };
+    let out = handle.out.clone();
+    let mut app = App::new(label, !groundrl::tui::no_color());
+    app.editable = editable_proxies(config);
+    TUI_ACTIVE.store(true, std::sync::atomic::Ordering::SeqCst);
+    let result = groundrl::tui::run(handle, app, Some(&INTERRUPTED));
+    TUI_ACTIVE.store(false, std::sync::atomic::Ordering::SeqCst);
+    result?;
+    eprintln!("run folder: {} (continue with: groundrl tui --run {})", out.display(), out.display());
+    Ok(())
+}
+
+fn train(args: TrainArgs) -> anyhow::Result<()> {
+    use groundrl::train::{spawn, Event};
+    let start = Start {
+        config: &args.config,
+        stage: args.stage,
+        steps: args.steps,
+        out: args.out.as_ref(),
+        resume: args.resume,
+        from: args.from.as_ref(),
+        set: &args.set,
+    };
+    let (config, opts) = prepare(&start)?;
+    if !args.headless {
+        use std::io::IsTerminal;
+        if std::io::stdout().is_terminal() {
+            return open_tui(&config, &opts);
+        }
+        tracing::info!("stdout is not a terminal; showing the headless progress line");
+    }
+    let out = opts.out.clone();
+    install_sigint();
     let handle = spawn(&opts, None)?;
     eprintln!(
         "training {} stage {} into {} (update {} of {}); Ctrl-C stops after the current update with a checkpoint",

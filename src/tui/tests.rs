@@ -58,7 +58,7 @@ fn palette_is_clamped_to_the_unit_interval() {
 fn heatmap_cells_are_half_blocks_coloured_by_value() {
     // Left column 0, right column 1 in the top row; the reverse below.
     let m = map(2, 2, vec![0.0, 1.0, 1.0, 0.0], vec![]);
-    let area = Rect::new(0, 0, 40, 27);
+    let area = Rect::new(0, 0, 50, 27);
     let mut buf = Buffer::empty(area);
     (&HeatmapView { map: &m, objects: &[], color: true }).render(area, &mut buf);
     // 26 body rows = 52 pixels tall, 40 wide (160:210).
@@ -103,6 +103,7 @@ fn heatmap_marks_references_and_outlines_ladders() {
 fn ascii_ramp_without_colour() {
     let m = map(2, 1, vec![0.0, 1.0], vec![]);
     let area = Rect::new(0, 0, 40, 27);
+    assert!(HeatmapView::legend(false, 30).to_string().ends_with(" 1  O ref"));
     let mut buf = Buffer::empty(area);
     (&HeatmapView { map: &m, objects: &[], color: false }).render(area, &mut buf);
     assert_eq!(buf[(0, 0)].symbol(), " ");
@@ -355,4 +356,12 @@ fn colour_screen_cells() {
     for label in ["β (mean)", "policy loss", "value loss", "entropy", "blend entropy", "L_CA", "c_CA (annealed)", "SPS"] {
         assert!(t.contains(label), "{label} missing:\n{t}");
     }
+}
+
+#[test]
+fn builtin_primitive_proxies_cannot_be_edited() {
+    let config = crate::config::Config::builtin("kangaroo").expect("built-in config");
+    let e = super::editable_proxies(&config);
+    let on_ladder = e.get("on_ladder").expect("on_ladder has a proxy");
+    assert!(on_ladder.as_ref().is_err_and(|why| why.contains("primitive")), "{on_ladder:?}");
 }

@@ -156,7 +156,7 @@ impl App {
             Source::SideBySide => vec![("learned", Some(&concept.learned)), ("proxy", concept.proxy.as_ref()), ("handcrafted", concept.handcrafted.as_ref())],
         };
         let n = maps.len() as u32;
-        let areas = Layout::horizontal((0..n).map(|_| Constraint::Ratio(1, n))).split(inner);
+        let areas = Layout::horizontal((0..n).map(|_| Constraint::Ratio(1, n))).spacing(1).split(inner);
         for ((label, map), cell) in maps.into_iter().zip(areas.iter()) {
             let [head, rest] = Layout::vertical([Constraint::Length(1), Constraint::Min(0)]).areas(*cell);
             Paragraph::new(Line::from(Span::styled(label, Style::default().add_modifier(Modifier::BOLD)))).render(head, buf);

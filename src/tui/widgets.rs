@@ -135,8 +135,9 @@ pub struct HeatmapView<'a> {
 }
 
 impl HeatmapView<'_> {
-    /// The legend line: the ramp from 0 to 1 and what the marks mean.
-    pub fn legend(color: bool) -> Line<'static> {
+    /// The legend line: the ramp from 0 to 1 and what the marks mean (shorter when `width` is
+    /// narrow).
+    pub fn legend(color: bool, width: u16) -> Line<'static> {
         let mut spans = vec![Span::raw("0 ")];
         if color {
             for i in 0..10 {
@@ -145,9 +146,13 @@ impl HeatmapView<'_> {
         } else {
             spans.push(Span::raw(String::from_utf8_lossy(ASCII_RAMP).into_owned()));
         }
-        spans.push(Span::raw(" 1  O reference"));
-        if color {
-            spans.push(Span::raw("  □ platforms/ladders"));
+        if width >= 48 {
+            spans.push(Span::raw(" 1  O reference"));
+            if color {
+                spans.push(Span::raw("  □ platforms/ladders"));
+            }
+        } else {
+            spans.push(Span::raw(" 1  O ref"));
         }
         Line::from(spans)
     }
@@ -198,7 +203,7 @@ impl Widget for &HeatmapView<'_> {
             }
         }
         let legend = Rect { y: area.y + area.height - 1, height: 1, ..area };
-        Paragraph::new(HeatmapView::legend(self.color)).render(legend, buf);
+        Paragraph::new(HeatmapView::legend(self.color, area.width)).render(legend, buf);
     }
 }
 
