@@ -171,7 +171,8 @@ impl App {
                     self.history.remove(0);
                 }
                 self.history.push(m);
-                if !self.stopping && !self.paused {
+                // Messages stay until something new happens; only the start-up ones give way.
+                if !self.stopping && !self.paused && (self.message.starts_with("starting") || self.message.starts_with("resum")) {
                     self.message = "training".into();
                 }
             }

@@ -262,6 +262,8 @@ fn keys_drive_the_app() {
     a.editable.insert("on_ladder".into(), Ok("/tmp/on_ladder.json".into()));
     assert_eq!(a.on_key(key('e')), None);
     assert!(a.message.contains("primitive"), "{}", a.message);
+    a.on_event(Event::Update(metrics(7)));
+    assert!(a.message.contains("primitive"), "an update keeps the message: {}", a.message);
     a.on_key(key('l'));
     assert_eq!(a.on_key(key('e')), Some(Action::Edit("/tmp/on_ladder.json".into())));
     a.on_key(key('?'));
