@@ -814,6 +814,8 @@ pub struct TrainerHandle {
     pub total_updates: usize,
     /// Updates already done when the thread started (non-zero after a resume).
     pub first_update: usize,
+    /// Agent steps of the whole stage.
+    pub total_steps: u64,
 }
 
 /// Builds a trainer (in this thread, so errors surface here) and runs it on a background thread
@@ -825,7 +827,7 @@ pub fn spawn(opts: &TrainOptions, max_updates: Option<usize>) -> Result<TrainerH
     let slot = latest.clone();
     let opts = opts.clone();
     // The emulator and tensors are built on the training thread; a channel reports the outcome.
-    let (ready_tx, ready_rx) = mpsc::channel::<Result<(PathBuf, usize, usize)>>();
+    let (ready_tx, ready_rx) = mpsc::channel::<Result<(PathBuf, usize, usize, u64)>>();
     let thread = std::thread::Builder::new()
         .name("groundrl-trainer".into())
         .spawn(move || -> Result<()> {
@@ -837,7 +839,7 @@ pub fn spawn(opts: &TrainOptions, max_updates: Option<usize>) -> Result<TrainerH
                 Ok(t)
             }) {
                 Ok(t) => {
-                    let _ = ready_tx.send(Ok((t.out.clone(), t.total_updates(), t.update)));
+                    let _ = ready_tx.send(Ok((t.out.clone(), t.total_updates(), t.update, t.stage.total_steps)));
                     t
                 }
                 Err(e) => {
@@ -858,10 +860,10 @@ pub fn spawn(opts: &TrainOptions, max_updates: Option<usize>) -> Result<TrainerH
             result
         })
         .map_err(|e| Error::Invalid(format!("cannot start the trainer thread: {e}")))?;
-    let (out, total_updates, first_update) = ready_rx
+    let (out, total_updates, first_update, total_steps) = ready_rx
         .recv()
         .map_err(|_| Error::Invalid("the trainer thread ended before it started".into()))??;
-    Ok(TrainerHandle { control: ctx, events: erx, latest, thread: Some(thread), out, total_updates, first_update })
+    Ok(TrainerHandle { control: ctx, events: erx, latest, thread: Some(thread), out, total_updates, first_update, total_steps })
 }
 
 fn run_loop(
@@ -935,11 +937,12 @@ fn run_loop(
             continue;
         }
         let metrics = trainer.step()?;
+        // The snapshot first, so that a view seeing the update also sees its snapshot.
+        publish(trainer)?;
         if trainer.update.is_multiple_of(trainer.stage.checkpoint_every) {
             let _ = events.send(Event::Checkpoint(trainer.out.join(LATEST)));
         }
         let _ = events.send(Event::Update(metrics));
-        publish(trainer)?;
     }
 }
 

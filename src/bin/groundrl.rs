@@ -106,8 +106,9 @@ struct TuiArgs {
     set: Vec<String>,
 }
 
+/// Which agent to look at: a run, or a config with replaced valuations.
 #[derive(clap::Args)]
-struct EvalArgs {
+struct AgentArgs {
     /// A run folder (its config and latest checkpoint).
     #[arg(long, conflicts_with_all = ["config", "valuation"])]
     run: Option<PathBuf>,
@@ -121,6 +122,15 @@ struct EvalArgs {
     /// The stage whose environment and actor are used.
     #[arg(long, default_value_t = 1)]
     stage: u8,
+    /// Config overrides, KEY=VALUE (with --config).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    #[command(flatten)]
+    agent: AgentArgs,
     /// Episodes to run.
     #[arg(long, default_value_t = 20)]
     episodes: usize,
@@ -133,9 +143,6 @@ struct EvalArgs {
     /// Processes stepping envs, this one included.
     #[arg(long, default_value_t = 2)]
     workers: usize,
-    /// Config overrides, KEY=VALUE (with --config).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
     /// Print one JSON object on the last line.
     #[arg(long)]
     json: bool,
@@ -143,18 +150,8 @@ struct EvalArgs {
 
 #[derive(clap::Args)]
 struct HeatmapArgs {
-    /// A run folder (its latest checkpoint).
-    #[arg(long, conflicts_with_all = ["config", "valuation"])]
-    run: Option<PathBuf>,
-    /// Game config, with --valuation (as for eval).
-    #[arg(long)]
-    config: Option<String>,
-    /// With --config: handcrafted, proxy, proxy:DIR or learned.
-    #[arg(long)]
-    valuation: Option<String>,
-    /// The stage whose first scene is used.
-    #[arg(long, default_value_t = 1)]
-    stage: u8,
+    #[command(flatten)]
+    agent: AgentArgs,
     /// Only these predicates (default: all spatial ones).
     #[arg(long = "predicate")]
     predicates: Vec<String>,
@@ -297,7 +294,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Heatmap(args) => {
-            let subject = subject(args.run.as_deref(), args.config.as_deref(), args.valuation.as_deref(), &[], args.stage)?;
+            let subject = subject(&args.agent)?;
             let maps = subject.heatmaps(args.seed, args.cols, args.rows)?;
             let chosen: Vec<_> = maps.iter().filter(|m| args.predicates.is_empty() || args.predicates.contains(&m.predicate)).collect();
             if chosen.is_empty() {
@@ -423,7 +420,7 @@ fn open_tui(config: &Config, opts: &groundrl::train::TrainOptions) -> anyhow::Re
     eprintln!("starting {} stage {} into {} …", config.spec.game, stage, opts.out.display());
     install_sigint();
     let handle = groundrl::train::spawn(opts, None)?;
-    let total_steps = if stage == 1 { config.spec.stage1.total_steps } else { config.spec.stage2.total_steps };
+    let total_steps = handle.total_steps;
     let label = RunLabel {
         game: config.spec.game.clone(),
         stage,
@@ -523,13 +520,13 @@ fn tempfile_dir() -> anyhow::Result<PathBuf> {
 }
 
 /// The agent of a run, or of a config with replaced valuations.
-fn subject(run: Option<&std::path::Path>, config: Option<&str>, valuation: Option<&str>, set: &[String], stage: u8) -> anyhow::Result<groundrl::eval::Subject> {
+fn subject(a: &AgentArgs) -> anyhow::Result<groundrl::eval::Subject> {
     use groundrl::eval::Subject;
-    Ok(match (run, config) {
-        (Some(run), _) => Subject::from_run(run, stage).with_context(|| format!("loading run {}", run.display()))?,
+    Ok(match (&a.run, &a.config) {
+        (Some(run), _) => Subject::from_run(run, a.stage).with_context(|| format!("loading run {}", run.display()))?,
         (None, Some(config)) => {
-            let valuation = valuation.context("--config needs --valuation handcrafted|proxy|proxy:DIR|learned")?;
-            Subject::from_config(config, set, valuation, stage)?
+            let valuation = a.valuation.as_deref().context("--config needs --valuation handcrafted|proxy|proxy:DIR|learned")?;
+            Subject::from_config(config, &a.set, valuation, a.stage)?
         }
         (None, None) => anyhow::bail!("give --run RUN_FOLDER, or --config C --valuation handcrafted|proxy|proxy:DIR|learned"),
     })
@@ -537,7 +534,7 @@ fn subject(run: Option<&std::path::Path>, config: Option<&str>, valuation: Optio
 
 fn eval(args: EvalArgs) -> anyhow::Result<()> {
     use groundrl::eval::{evaluate, EvalOptions};
-    let subject = subject(args.run.as_deref(), args.config.as_deref(), args.valuation.as_deref(), &args.set, args.stage)?;
+    let subject = subject(&args.agent)?;
     let opts = EvalOptions {
         episodes: args.episodes,
         seed: args.seed,
