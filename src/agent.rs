@@ -21,6 +21,7 @@ use crate::config::Config;
 use crate::error::{check_shape, Error, Result};
 use crate::layout::FEATURES;
 use crate::logic_policy::{sorted_vars, LogicModule, Role};
+use crate::ops::{conv2d_with, ConvKernel};
 use crate::rng::SplitMix64;
 
 /// Number of ALE actions.
@@ -75,11 +76,20 @@ impl NatureCnn {
     }
 
     /// Action logits [B, 18] and values [B] from frames [B, 4, 84, 84] with pixels in 0..=255.
+    ///
+    /// The convolutions run our im2col/gemm kernels ([`crate::ops::conv2d`]) on the CPU, which
+    /// compute no gradient for the frames.
     pub fn forward(&self, frames: &Tensor) -> Result<(Tensor, Tensor)> {
+        self.forward_with(frames, ConvKernel::default())
+    }
+
+    /// [`NatureCnn::forward`] with the convolution kernel chosen by `kernel` (benchmarks compare
+    /// ours against candle's with it).
+    pub fn forward_with(&self, frames: &Tensor, kernel: ConvKernel) -> Result<(Tensor, Tensor)> {
         check_shape("neural observation", frames, &[None, Some(4), Some(84), Some(84)])?;
         let mut h = (frames.to_dtype(DType::F32)? / 255.0)?;
         for conv in &self.convs {
-            h = conv.forward(&h)?.relu()?;
+            h = conv2d_with(&h, conv.weight(), conv.bias(), conv.config().stride, kernel)?.relu()?;
         }
         let h = self.fc.forward(&h.flatten_from(1)?)?.relu()?; // [B, 512]
         let logits = self.actor.forward(&h)?; // [B, 18]

@@ -19,6 +19,7 @@ pub mod heatmap;
 pub mod layout;
 pub mod logic;
 pub mod objects;
+pub mod ops;
 pub mod logic_policy;
 pub mod ppo;
 pub mod provision;
