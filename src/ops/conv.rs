@@ -22,7 +22,9 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ConvKernel {
     /// im2col + gemm with the batch spread over rayon's threads and a single-threaded gemm per
-    /// sample (the default: faster at 2 threads, see `benches/learner.rs`).
+    /// sample (the default; also parallelises im2col/col2im). At 2 threads it measured about as
+    /// fast as [`ConvKernel::Gemm`]: 4 % faster for the B = 640 training step, 8 % slower for
+    /// the B = 32 forward, both within the noise of a shared machine (`benches/learner.rs`).
     #[default]
     Batch,
     /// im2col + gemm one sample after another, each gemm using rayon's threads.
@@ -69,7 +71,7 @@ impl Geom {
 }
 
 /// A 2-D convolution of `x` [B, C, H, W] with `w` [C_out, C, kh, kw] and an optional bias
-/// [C_out], stride `stride` in both directions, no padding: [B, C_out, (H−kh)/s+1, (W−kw)/s+1].
+/// `[C_out]`, stride `stride` in both directions, no padding: [B, C_out, (H−kh)/s+1, (W−kw)/s+1].
 ///
 /// The same as `x.conv2d(w, 0, stride, 1, 1)` plus the bias, but on the CPU in f32 with our
 /// im2col/gemm kernels, which skip the input gradient when `x` is not tracked by autograd.
@@ -205,6 +207,9 @@ fn slice<'a>(s: &'a CpuStorage, l: &Layout, len: usize) -> candle_core::Result<&
     }
 }
 
+/// Gradients of x, w (tensors) and the bias (a vector), each only where asked for.
+type Grads = (Option<Tensor>, Option<Tensor>, Option<Vec<f32>>);
+
 /// The gradients the op's arguments need (`need` = [x, w, bias]); x and w as tensors, the bias
 /// gradient as a vector for the caller to shape.
 fn backward(
@@ -213,7 +218,7 @@ fn backward(
     w: &Tensor,
     grad: &Tensor,
     need: [bool; 3],
-) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Vec<f32>>)> {
+) -> candle_core::Result<Grads> {
     if !need.iter().any(|&n| n) {
         return Ok((None, None, None));
     }
@@ -292,7 +297,7 @@ fn input_grad(g: &Geom, parallel: bool, w: &[f32], dy: &[f32]) -> Vec<f32> {
     dx
 }
 
-/// Per-thread sums of the weight gradient [C_out, k], the bias gradient [C_out] and an im2col
+/// Per-thread sums of the weight gradient [C_out, k], the bias gradient `[C_out]` and an im2col
 /// buffer.
 struct Sums {
     dw: Vec<f32>,
