@@ -569,6 +569,7 @@ impl Trainer {
         m.insert("stage".into(), self.stage_number.into());
         let elapsed = self.started.elapsed().as_secs_f64();
         m.insert("charts/SPS".into(), num((self.global_step - self.steps_at_start) as f64 / elapsed.max(1e-9)));
+        m.insert("charts/elapsed_s".into(), num(elapsed));
         m.insert("charts/rollout_s".into(), num(rollout_s));
         m.insert("charts/learn_s".into(), num(learn_s));
         m.insert("charts/learning_rate".into(), num(lr));
