@@ -229,6 +229,14 @@ impl Agent {
         }
     }
 
+    /// The logic module of a role: the logic actor, or the blender (hybrid mode only).
+    pub fn module(&self, role: Role) -> Option<&LogicModule> {
+        match role {
+            Role::Policy => Some(&self.policy),
+            Role::Blending => self.blender.as_ref(),
+        }
+    }
+
     /// Every parameter group by name (see [`GROUPS`]); groups a mode lacks are empty.
     pub fn groups(&self) -> Vec<(&'static str, &VarMap)> {
         let [(_, pv), (_, pw)] = self.policy.groups();

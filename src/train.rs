@@ -29,7 +29,7 @@ use crate::agent::{sample_actions, ActorMode, Agent, FRAME_SHAPE, GROUPS};
 use crate::aligner::ConceptAligner;
 use crate::checkpoint;
 use crate::config::Config;
-use crate::env::vector::{EnvOutput, VecEnv, VecEnvSnapshot, Workers};
+use crate::env::vector::{EnvOutput, EpisodeStats, VecEnv, VecEnvSnapshot, Workers};
 use crate::env::EnvSpec;
 use crate::error::{Error, Result};
 use crate::heatmap::{heatmap, standalone_valuation, Heatmap, Standalone};
@@ -339,10 +339,7 @@ impl Trainer {
         let warmup = config.spec.aligner.warmup_steps;
         if warmup > 0 && !opts.resume {
             for (role, aligner) in &aligners {
-                let module = match role {
-                    Role::Policy => Some(&agent.policy),
-                    Role::Blending => agent.blender.as_ref(),
-                };
+                let module = agent.module(*role);
                 if let Some(m) = module {
                     let loss = aligner.fit(&m.valuations, warmup, config.spec.aligner.warmup_lr)?;
                     tracing::info!("fitted the {role:?} valuations to their proxies for {warmup} steps: L_CA {loss:?}");
@@ -425,8 +422,7 @@ impl Trainer {
     /// clipped objective with the concept-alignment term (Eq. 4.9), log and checkpoint.
     pub fn step(&mut self) -> Result<Metrics> {
         let spec = self.config.spec.ppo.clone();
-        let (n, t_max) = (spec.envs, spec.steps);
-        let rows = self.config.layout.num_rows();
+        let n = spec.envs;
         let updates = self.total_updates();
         self.update += 1;
         let lr = if spec.anneal_lr { ppo::anneal(spec.lr, self.update, updates) } else { spec.lr };
@@ -434,6 +430,147 @@ impl Trainer {
 
         // Rollout.
         let t_rollout = Instant::now();
+        let (ro, episodes) = self.collect_rollout()?;
+        let rollout_s = t_rollout.elapsed().as_secs_f64();
+
+        // Bootstrap and GAE.
+        let state = self.state_tensor(&self.next_state, n)?;
+        let frames = self.frame_tensor(&self.next_frames, n)?;
+        let next_value: Vec<f32> = self.agent.forward(&state, frames.as_ref())?.value.to_vec1()?;
+        let (advantages, returns) =
+            ppo::gae(&ro.rewards, &ro.values, &ro.dones, &next_value, &self.next_done, n, spec.gamma as f32, spec.gae_lambda as f32)?;
+
+        // Optimise.
+        let t_learn = Instant::now();
+        let ca_coef = self.aligners.first().map_or(0.0, |(_, a)| a.coefficient(self.global_step, self.stage.total_steps));
+        let (sums, clipfrac) = self.optimise(&ro, &advantages, &returns, ca_coef)?;
+        let learn_s = t_learn.elapsed().as_secs_f64();
+
+        let mut m = Metrics::new();
+        let num = |x: f64| serde_json::Value::from(if x.is_finite() { Some(x) } else { None });
+        m.insert("update".into(), self.update.into());
+        m.insert("global_step".into(), self.global_step.into());
+        m.insert("stage".into(), self.stage_number.into());
+        let elapsed = self.started.elapsed().as_secs_f64();
+        m.insert("charts/SPS".into(), num((self.global_step - self.steps_at_start) as f64 / elapsed.max(1e-9)));
+        m.insert("charts/elapsed_s".into(), num(elapsed));
+        m.insert("charts/rollout_s".into(), num(rollout_s));
+        m.insert("charts/learn_s".into(), num(learn_s));
+        m.insert("charts/learning_rate".into(), num(lr));
+        m.insert("charts/episodes".into(), episodes.len().into());
+        let mean = |f: &dyn Fn(&EpisodeStats) -> f64| {
+            if episodes.is_empty() {
+                serde_json::Value::Null
+            } else {
+                num(episodes.iter().map(f).sum::<f64>() / episodes.len() as f64)
+            }
+        };
+        m.insert("charts/episodic_return".into(), mean(&|e| e.game_return));
+        m.insert("charts/episodic_reward".into(), mean(&|e| e.reward));
+        m.insert("charts/episodic_length".into(), mean(&|e| f64::from(e.length)));
+        m.insert("charts/goals".into(), mean(&|e| f64::from(e.goals)));
+        if self.config.game()? == crate::objects::Game::Seaquest {
+            m.insert("charts/divers".into(), mean(&|e| f64::from(e.divers)));
+        }
+        m.insert("charts/blend_beta".into(), num(ro.betas.iter().map(|&b| f64::from(b)).sum::<f64>() / ro.betas.len() as f64));
+        for (k, v) in sums {
+            m.insert(k.into(), num(v));
+        }
+        m.insert("losses/clipfrac".into(), num(clipfrac));
+        m.insert("losses/explained_variance".into(), num(ppo::explained_variance(&ro.values, &returns)?));
+        m.insert("losses/concept_alignment_coef".into(), num(if self.aligners.is_empty() { 0.0 } else { ca_coef }));
+        m.insert("clause_weights/policy".into(), self.agent.policy.clause_weights()?.into());
+        if let Some(b) = &self.agent.blender {
+            m.insert("clause_weights/blender".into(), b.clause_weights()?.into());
+        }
+        append_line(&self.out.join("metrics.jsonl"), &serde_json::to_string(&m).unwrap_or_default())?;
+        if self.update.is_multiple_of(self.stage.checkpoint_every) || self.finished() {
+            self.checkpoint()?;
+        }
+        Ok(m)
+    }
+
+    /// `ppo.epochs` passes over the rollout in shuffled minibatches, each one Adam step on the
+    /// clipped objective plus c_CA(t)·L_CA (Eq. 4.9); returns the mean of each loss term over
+    /// the minibatches and the mean clip fraction.
+    fn optimise(&mut self, ro: &Rollout, advantages: &[f32], returns: &[f32], ca_coef: f64) -> Result<(BTreeMap<&'static str, f64>, f64)> {
+        let spec = self.config.spec.ppo.clone();
+        let batch = spec.envs * spec.steps;
+        let mb = spec.minibatch_size();
+        let mut sums: BTreeMap<&str, f64> = BTreeMap::new();
+        let mut clipfracs = Vec::new();
+        let mut count = 0.0;
+        let mut indices: Vec<usize> = (0..batch).collect();
+        for _epoch in 0..spec.epochs {
+            shuffle(&mut indices, &mut self.rng);
+            for chunk in indices.chunks(mb) {
+                let m = chunk.len();
+                let gather = |v: &[f32]| -> Vec<f32> { chunk.iter().map(|&i| v[i]).collect() };
+                let (state, frames) = self.minibatch_inputs(ro, chunk)?;
+                let out = self.agent.forward(&state, frames.as_ref())?;
+                let actions = Tensor::from_vec(chunk.iter().map(|&i| ro.actions[i]).collect::<Vec<u32>>(), m, &self.device)?;
+                let new_logp = ppo::log_prob(&out.probs, &actions)?;
+                let old_logp = Tensor::from_vec(gather(&ro.logprobs), m, &self.device)?;
+                let mut adv = Tensor::from_vec(gather(advantages), m, &self.device)?;
+                if spec.norm_adv && m > 1 {
+                    adv = ppo::normalize_advantages(&adv)?;
+                }
+                let pg = ppo::policy_loss(&new_logp, &old_logp, &adv, spec.clip)?;
+                let old_v = Tensor::from_vec(gather(&ro.values), m, &self.device)?;
+                let ret = Tensor::from_vec(gather(returns), m, &self.device)?;
+                let v_loss = ppo::value_loss(&out.value, &old_v, &ret, spec.clip, spec.clip_vloss)?;
+                let entropy = ppo::categorical_entropy(&out.probs)?.mean_all()?;
+                let blend_entropy = out.blend_entropy.mean_all()?;
+                let mut loss = ((&pg.loss - (&entropy * spec.ent_coef)?)? - (&blend_entropy * spec.blend_ent_coef)?)?;
+                loss = (loss + (&v_loss * spec.vf_coef)?)?;
+                let mut ca_total = 0.0;
+                for (role, aligner) in &self.aligners {
+                    let module = self.agent.module(*role);
+                    if let Some(ca) = module.map(|m| aligner.loss(&m.valuations)).transpose()?.flatten() {
+                        ca_total += f64::from(ca.to_scalar::<f32>()?);
+                        loss = (loss + (ca * ca_coef)?)?;
+                    }
+                }
+                let mut grads = loss.backward()?;
+                let norm = ppo::clip_grad_norm(&mut grads, &self.trainable, spec.max_grad_norm)?;
+                self.optimizer.step(&grads)?;
+                for (k, v) in [
+                    ("losses/policy_loss", pg.loss.to_scalar::<f32>()? as f64),
+                    ("losses/value_loss", v_loss.to_scalar::<f32>()? as f64),
+                    ("losses/entropy", entropy.to_scalar::<f32>()? as f64),
+                    ("losses/blend_entropy", blend_entropy.to_scalar::<f32>()? as f64),
+                    ("losses/concept_alignment", ca_total),
+                    ("losses/approx_kl", pg.approx_kl),
+                    ("losses/grad_norm", norm),
+                ] {
+                    *sums.entry(k).or_insert(0.0) += v;
+                }
+                clipfracs.push(pg.clipfrac);
+                count += 1.0;
+            }
+        }
+        let sums = sums.into_iter().map(|(k, v)| (k, v / count)).collect();
+        Ok((sums, clipfracs.iter().sum::<f64>() / clipfracs.len().max(1) as f64))
+    }
+
+    /// The states (and frames) of the rollout entries `chunk` as tensors.
+    fn minibatch_inputs(&self, ro: &Rollout, chunk: &[usize]) -> Result<(Tensor, Option<Tensor>)> {
+        let row = self.config.layout.num_rows() * FEATURES;
+        let frame_len = FRAME_SHAPE.iter().product::<usize>();
+        let states: Vec<f32> = chunk.iter().flat_map(|&i| ro.states[i * row..(i + 1) * row].iter().copied()).collect();
+        let frames: Vec<u8> = if self.agent.mode.needs_frames() {
+            chunk.iter().flat_map(|&i| ro.frames[i * frame_len..(i + 1) * frame_len].iter().copied()).collect()
+        } else {
+            Vec::new()
+        };
+        Ok((self.state_tensor(&states, chunk.len())?, self.frame_tensor(&frames, chunk.len())?))
+    }
+
+    /// Steps every env `ppo.steps` times with actions sampled from the agent (no gradients are
+    /// used), storing what PPO needs; returns the rollout and the episodes that ended in it.
+    fn collect_rollout(&mut self) -> Result<(Rollout, Vec<EpisodeStats>)> {
+        let (n, t_max) = (self.config.spec.ppo.envs, self.config.spec.ppo.steps);
+        let rows = self.config.layout.num_rows();
         let frame_len = FRAME_SHAPE.iter().product::<usize>();
         let mut ro = Rollout {
             states: Vec::with_capacity(t_max * n * rows * FEATURES),
@@ -479,131 +616,7 @@ impl Trainer {
             }
             self.observe(&outputs);
         }
-        let rollout_s = t_rollout.elapsed().as_secs_f64();
-
-        // Bootstrap and GAE.
-        let state = self.state_tensor(&self.next_state, n)?;
-        let frames = self.frame_tensor(&self.next_frames, n)?;
-        let next_value: Vec<f32> = self.agent.forward(&state, frames.as_ref())?.value.to_vec1()?;
-        let (advantages, returns) =
-            ppo::gae(&ro.rewards, &ro.values, &ro.dones, &next_value, &self.next_done, n, spec.gamma as f32, spec.gae_lambda as f32)?;
-
-        // Optimise.
-        let t_learn = Instant::now();
-        let batch = n * t_max;
-        let mb = spec.minibatch_size();
-        let ca_coef = self.aligners.first().map_or(0.0, |(_, a)| a.coefficient(self.global_step, self.stage.total_steps));
-        let mut sums: BTreeMap<&str, f64> = BTreeMap::new();
-        let mut clipfracs = Vec::new();
-        let mut count = 0.0;
-        let mut indices: Vec<usize> = (0..batch).collect();
-        for _epoch in 0..spec.epochs {
-            shuffle(&mut indices, &mut self.rng);
-            for chunk in indices.chunks(mb) {
-                let m = chunk.len();
-                let gather = |v: &[f32]| -> Vec<f32> { chunk.iter().map(|&i| v[i]).collect() };
-                let mut states = Vec::with_capacity(m * rows * FEATURES);
-                for &i in chunk {
-                    states.extend_from_slice(&ro.states[i * rows * FEATURES..(i + 1) * rows * FEATURES]);
-                }
-                let mut frames = Vec::new();
-                if self.agent.mode.needs_frames() {
-                    frames.reserve(m * frame_len);
-                    for &i in chunk {
-                        frames.extend_from_slice(&ro.frames[i * frame_len..(i + 1) * frame_len]);
-                    }
-                }
-                let state = self.state_tensor(&states, m)?;
-                let frames = self.frame_tensor(&frames, m)?;
-                let out = self.agent.forward(&state, frames.as_ref())?;
-                let actions = Tensor::from_vec(chunk.iter().map(|&i| ro.actions[i]).collect::<Vec<u32>>(), m, &self.device)?;
-                let new_logp = ppo::log_prob(&out.probs, &actions)?;
-                let old_logp = Tensor::from_vec(gather(&ro.logprobs), m, &self.device)?;
-                let mut adv = Tensor::from_vec(gather(&advantages), m, &self.device)?;
-                if spec.norm_adv && m > 1 {
-                    adv = ppo::normalize_advantages(&adv)?;
-                }
-                let pg = ppo::policy_loss(&new_logp, &old_logp, &adv, spec.clip)?;
-                let old_v = Tensor::from_vec(gather(&ro.values), m, &self.device)?;
-                let ret = Tensor::from_vec(gather(&returns), m, &self.device)?;
-                let v_loss = ppo::value_loss(&out.value, &old_v, &ret, spec.clip, spec.clip_vloss)?;
-                let entropy = ppo::categorical_entropy(&out.probs)?.mean_all()?;
-                let blend_entropy = out.blend_entropy.mean_all()?;
-                let mut loss = ((&pg.loss - (&entropy * spec.ent_coef)?)? - (&blend_entropy * spec.blend_ent_coef)?)?;
-                loss = (loss + (&v_loss * spec.vf_coef)?)?;
-                let mut ca_total = 0.0;
-                for (role, aligner) in &self.aligners {
-                    let module = match role {
-                        Role::Policy => Some(&self.agent.policy),
-                        Role::Blending => self.agent.blender.as_ref(),
-                    };
-                    if let Some(ca) = module.map(|m| aligner.loss(&m.valuations)).transpose()?.flatten() {
-                        ca_total += f64::from(ca.to_scalar::<f32>()?);
-                        loss = (loss + (ca * ca_coef)?)?;
-                    }
-                }
-                let mut grads = loss.backward()?;
-                let norm = ppo::clip_grad_norm(&mut grads, &self.trainable, spec.max_grad_norm)?;
-                self.optimizer.step(&grads)?;
-                for (k, v) in [
-                    ("losses/policy_loss", pg.loss.to_scalar::<f32>()? as f64),
-                    ("losses/value_loss", v_loss.to_scalar::<f32>()? as f64),
-                    ("losses/entropy", entropy.to_scalar::<f32>()? as f64),
-                    ("losses/blend_entropy", blend_entropy.to_scalar::<f32>()? as f64),
-                    ("losses/concept_alignment", ca_total),
-                    ("losses/approx_kl", pg.approx_kl),
-                    ("losses/grad_norm", norm),
-                ] {
-                    *sums.entry(k).or_insert(0.0) += v;
-                }
-                clipfracs.push(pg.clipfrac);
-                count += 1.0;
-            }
-        }
-        let learn_s = t_learn.elapsed().as_secs_f64();
-
-        let mut m = Metrics::new();
-        let num = |x: f64| serde_json::Value::from(if x.is_finite() { Some(x) } else { None });
-        m.insert("update".into(), self.update.into());
-        m.insert("global_step".into(), self.global_step.into());
-        m.insert("stage".into(), self.stage_number.into());
-        let elapsed = self.started.elapsed().as_secs_f64();
-        m.insert("charts/SPS".into(), num((self.global_step - self.steps_at_start) as f64 / elapsed.max(1e-9)));
-        m.insert("charts/elapsed_s".into(), num(elapsed));
-        m.insert("charts/rollout_s".into(), num(rollout_s));
-        m.insert("charts/learn_s".into(), num(learn_s));
-        m.insert("charts/learning_rate".into(), num(lr));
-        m.insert("charts/episodes".into(), episodes.len().into());
-        let mean = |f: &dyn Fn(&crate::env::vector::EpisodeStats) -> f64| {
-            if episodes.is_empty() {
-                serde_json::Value::Null
-            } else {
-                num(episodes.iter().map(f).sum::<f64>() / episodes.len() as f64)
-            }
-        };
-        m.insert("charts/episodic_return".into(), mean(&|e| e.game_return));
-        m.insert("charts/episodic_reward".into(), mean(&|e| e.reward));
-        m.insert("charts/episodic_length".into(), mean(&|e| f64::from(e.length)));
-        m.insert("charts/goals".into(), mean(&|e| f64::from(e.goals)));
-        if self.config.game()? == crate::objects::Game::Seaquest {
-            m.insert("charts/divers".into(), mean(&|e| f64::from(e.divers)));
-        }
-        m.insert("charts/blend_beta".into(), num(ro.betas.iter().map(|&b| f64::from(b)).sum::<f64>() / ro.betas.len() as f64));
-        for (k, v) in sums {
-            m.insert(k.into(), num(v / count));
-        }
-        m.insert("losses/clipfrac".into(), num(clipfracs.iter().sum::<f64>() / clipfracs.len().max(1) as f64));
-        m.insert("losses/explained_variance".into(), num(ppo::explained_variance(&ro.values, &returns)?));
-        m.insert("losses/concept_alignment_coef".into(), num(if self.aligners.is_empty() { 0.0 } else { ca_coef }));
-        m.insert("clause_weights/policy".into(), self.agent.policy.clause_weights()?.into());
-        if let Some(b) = &self.agent.blender {
-            m.insert("clause_weights/blender".into(), b.clause_weights()?.into());
-        }
-        append_line(&self.out.join("metrics.jsonl"), &serde_json::to_string(&m).unwrap_or_default())?;
-        if self.update.is_multiple_of(self.stage.checkpoint_every) || self.finished() {
-            self.checkpoint()?;
-        }
-        Ok(m)
+        Ok((ro, episodes))
     }
 
     /// Re-reads the proxies of the config's `aligner.proxies` for every aligned program; all
@@ -611,10 +624,7 @@ impl Trainer {
     pub fn reload_proxies(&mut self) -> Result<usize> {
         let mut fresh = Vec::with_capacity(self.aligners.len());
         for (role, _) in &self.aligners {
-            let module = match role {
-                Role::Policy => Some(&self.agent.policy),
-                Role::Blending => self.agent.blender.as_ref(),
-            };
+            let module = self.agent.module(*role);
             if let Some(m) = module {
                 fresh.push((*role, ConceptAligner::from_config(&self.config, &m.valuations, &self.device, DType::F32)?));
             }
@@ -680,9 +690,8 @@ impl Trainer {
         let rows = self.config.layout.num_rows();
         let scene = Tensor::from_slice(&self.next_state[..rows * FEATURES], (rows, FEATURES), &self.device)?;
         let mut concepts = Vec::new();
-        let modules = [(Role::Policy, Some(&self.agent.policy)), (Role::Blending, self.agent.blender.as_ref())];
-        for (role, module) in modules {
-            let Some(module) = module else { continue };
+        for role in [Role::Policy, Role::Blending] {
+            let Some(module) = self.agent.module(role) else { continue };
             let set = &module.valuations;
             let aligner = self.aligners.iter().find(|(r, _)| *r == role).map(|(_, a)| a);
             for (name, _) in set.learned() {

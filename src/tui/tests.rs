@@ -170,7 +170,7 @@ fn metrics(update: u64) -> Metrics {
 fn snapshot(update: usize) -> Snapshot {
     let (cols, rows) = (40, 35);
     let learned: Vec<f32> = (0..rows).flat_map(|_| (0..cols).map(|c| c as f32 / (cols - 1) as f32)).collect();
-    let proxy: Vec<f32> = (0..rows).flat_map(|r| (0..cols).map(move |c| if c >= 33 && r >= 22 && r < 28 { 1.0 } else { 0.0 })).collect();
+    let proxy: Vec<f32> = (0..rows).flat_map(|r| (0..cols).map(move |c| if c >= 33 && (22..28).contains(&r) { 1.0 } else { 0.0 })).collect();
     let mut l = map(cols, rows, learned, vec![[136.0, 149.5]]);
     let mut p = map(cols, rows, proxy, vec![[136.0, 149.5]]);
     p.source = "proxy".into();
