@@ -340,10 +340,10 @@ fn normal(rng: &mut SplitMix64) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-/// Samples one action per row from probabilities [B, A] (read on the CPU) with `rng`.
-pub fn sample_actions(probs: &Tensor, rng: &mut SplitMix64) -> Result<Vec<usize>> {
-    let rows: Vec<Vec<f32>> = probs.to_dtype(DType::F32)?.to_vec2()?;
-    Ok(rows
+/// Samples one action per row of probabilities [B][A] (read from the device once by the
+/// caller, who also needs them for the log-probabilities) with `rng`.
+pub fn sample_actions(probs: &[Vec<f32>], rng: &mut SplitMix64) -> Vec<usize> {
+    probs
         .iter()
         .map(|p| {
             let total: f64 = p.iter().map(|&x| f64::from(x)).sum();
@@ -356,7 +356,7 @@ pub fn sample_actions(probs: &Tensor, rng: &mut SplitMix64) -> Result<Vec<usize>
             }
             p.iter().rposition(|&x| x > 0.0).unwrap_or(0)
         })
-        .collect())
+        .collect()
 }
 
 #[cfg(test)]
@@ -385,11 +385,11 @@ mod tests {
 
     #[test]
     fn sampling_follows_the_distribution() {
-        let probs = Tensor::new(&[[0.0f32, 0.25, 0.75], [1.0, 0.0, 0.0]], &Device::Cpu).unwrap();
+        let probs = vec![vec![0.0f32, 0.25, 0.75], vec![1.0, 0.0, 0.0]];
         let mut rng = SplitMix64::new(1);
         let mut counts = [0usize; 3];
         for _ in 0..4000 {
-            let a = sample_actions(&probs, &mut rng).unwrap();
+            let a = sample_actions(&probs, &mut rng);
             assert_eq!(a[1], 0);
             counts[a[0]] += 1;
         }

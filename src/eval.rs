@@ -212,7 +212,7 @@ pub fn evaluate(subject: &Subject, opts: &EvalOptions) -> Result<EvalReport> {
             None
         };
         let out = agent.forward(&state, frames.as_ref())?;
-        let actions = sample_actions(&out.probs, &mut rng)?;
+        let actions = sample_actions(&out.probs.to_vec2()?, &mut rng);
         let betas: Vec<f32> = out.beta.to_vec1()?;
         outputs = envs.step(&actions)?;
         for (e, o) in outputs.iter().enumerate() {

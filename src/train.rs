@@ -587,8 +587,8 @@ impl Trainer {
             let state = self.state_tensor(&self.next_state, n)?;
             let frames = self.frame_tensor(&self.next_frames, n)?;
             let out = self.agent.forward(&state, frames.as_ref())?;
-            let actions = sample_actions(&out.probs, &mut self.rng)?;
             let probs: Vec<Vec<f32>> = out.probs.to_vec2()?;
+            let actions = sample_actions(&probs, &mut self.rng);
             let values: Vec<f32> = out.value.to_vec1()?;
             let betas: Vec<f32> = out.beta.to_vec1()?;
             ro.states.extend_from_slice(&self.next_state);
@@ -655,7 +655,7 @@ impl Trainer {
 
     fn restore(&mut self) -> Result<()> {
         let path = self.out.join(LATEST);
-        let mut opt_state = self.optimizer.state()?;
+        let opt_state = self.optimizer.state()?;
         let mut groups = self.agent.groups();
         groups.push(("optimizer", &opt_state));
         let loaded = checkpoint::load(&path, &self.config, &groups, &self.device)?;
@@ -668,8 +668,6 @@ impl Trainer {
         self.steps_at_start = self.global_step;
         self.rng = SplitMix64::new(number("rng")?);
         self.optimizer.load_state(&opt_state)?;
-        opt_state = candle_nn::VarMap::new();
-        drop(opt_state);
         let blob = |name: &str| loaded.blobs.get(name).ok_or_else(|| bad(name));
         let snapshot = VecEnvSnapshot::from_bytes(blob("envs")?)?;
         self.envs.restore(&snapshot)?;
