@@ -340,12 +340,7 @@ impl Config {
 
     /// Loads a config given by path, or by built-in name when no such file exists.
     pub fn load_or_builtin(name_or_path: &str) -> Result<Config> {
-        let path = Path::new(name_or_path);
-        if path.exists() || name_or_path.contains('/') || name_or_path.ends_with(".yaml") {
-            Self::load(path)
-        } else {
-            Self::builtin(name_or_path)
-        }
+        Self::load_with_overrides(name_or_path, &[])
     }
 
     /// Loads a config by path or built-in name, after applying `--set key=value` overrides
@@ -363,10 +358,7 @@ impl Config {
             })?;
             (format!("builtin:{rel}"), text.to_string(), Origin::Builtin)
         };
-        if overrides.is_empty() {
-            return Self::from_yaml(&file, &text, origin);
-        }
-        let text = apply_overrides(&file, &text, overrides)?;
+        let text = if overrides.is_empty() { text } else { apply_overrides(&file, &text, overrides)? };
         Self::from_yaml(&file, &text, origin)
     }
 
@@ -484,6 +476,15 @@ impl Config {
     /// Resolves a path relative to the config (for proxies and other side files).
     pub fn read_relative(&self, field: &str, rel: &str) -> Result<(String, String)> {
         read_relative(&self.file, &self.origin, field, rel)
+    }
+
+    /// The settings of training stage `n` (1 or 2).
+    pub fn stage(&self, n: u8) -> Result<&StageSpec> {
+        match n {
+            1 => Ok(&self.spec.stage1),
+            2 => Ok(&self.spec.stage2),
+            s => Err(Error::Invalid(format!("stage {s} does not exist; stages are 1 and 2"))),
+        }
     }
 
     /// The game of this config.

@@ -23,7 +23,7 @@ use crate::objects::state_rows;
 use crate::error::{Error, Result};
 use crate::layout::FEATURES;
 use crate::rng::SplitMix64;
-use crate::train::{RunInfo, StageSpec};
+use crate::train::{latest_checkpoint, RunInfo, StageSpec};
 use crate::proxy::configured_proxy;
 use crate::valuation::{Valuation, ValuationKind};
 
@@ -96,14 +96,12 @@ pub struct Subject {
 impl Subject {
     /// The agent of a run folder, loaded from its latest checkpoint, in the setting of `stage`.
     pub fn from_run(run: &Path, stage: u8) -> Result<Subject> {
-        let path = run.join("run.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let info: RunInfo = serde_json::from_str(&text).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
+        let info = RunInfo::load(run)?;
         let config = Config::load_with_overrides(&info.config, &info.overrides)?;
-        let stage_spec = stage_of(&config, stage)?;
+        let stage_spec = config.stage(stage)?.clone();
         let agent = Agent::new(&config, stage_spec.actor, config.spec.ppo.seed, &candle_core::Device::Cpu)?;
         let groups = agent.groups();
-        checkpoint::load(&run.join("checkpoints/latest.safetensors"), &config, &groups, agent.device())?;
+        checkpoint::load(&latest_checkpoint(run), &config, &groups, agent.device())?;
         drop(groups);
         Ok(Subject { config, stage: stage_spec, agent })
     }
@@ -132,7 +130,7 @@ impl Subject {
             }
         };
         let config = Config::load_with_overrides(config, &all)?;
-        let stage_spec = stage_of(&config, stage)?;
+        let stage_spec = config.stage(stage)?.clone();
         let mut agent = Agent::new(&config, stage_spec.actor, config.spec.ppo.seed, &candle_core::Device::Cpu)?;
         if proxies {
             let k = config.spec.aligner.grid;
@@ -168,14 +166,6 @@ impl Subject {
             }
         }
         Ok(maps)
-    }
-}
-
-fn stage_of(config: &Config, stage: u8) -> Result<StageSpec> {
-    match stage {
-        1 => Ok(config.spec.stage1.clone()),
-        2 => Ok(config.spec.stage2.clone()),
-        s => Err(Error::Invalid(format!("stage {s} does not exist; stages are 1 and 2"))),
     }
 }
 

@@ -144,6 +144,20 @@ pub struct RunInfo {
     pub from: Option<PathBuf>,
 }
 
+impl RunInfo {
+    /// Reads the `run.json` of a run folder.
+    pub fn load(run: &Path) -> Result<RunInfo> {
+        let path = run.join("run.json");
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        serde_json::from_str(&text).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))
+    }
+}
+
+/// The latest checkpoint of a run folder.
+pub fn latest_checkpoint(run: &Path) -> PathBuf {
+    run.join(LATEST)
+}
+
 /// Everything needed to start a run.
 #[derive(Debug, Clone)]
 pub struct TrainOptions {
@@ -281,19 +295,9 @@ impl Trainer {
     pub fn new(opts: &TrainOptions) -> Result<Trainer> {
         let device = Device::Cpu;
         let out = opts.out.clone();
-        let info = if opts.resume {
-            let path = out.join("run.json");
-            let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-            serde_json::from_str::<RunInfo>(&text).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?
-        } else {
-            opts.info.clone()
-        };
+        let info = if opts.resume { RunInfo::load(&out)? } else { opts.info.clone() };
         let config = Config::load_with_overrides(&info.config, &info.overrides)?;
-        let stage = match info.stage {
-            1 => config.spec.stage1.clone(),
-            2 => config.spec.stage2.clone(),
-            s => return Err(Error::Invalid(format!("stage {s} does not exist; stages are 1 and 2"))),
-        };
+        let stage = config.stage(info.stage)?.clone();
         let field = format!("stage{}", info.stage);
         stage.check(&config.file, &field)?;
         let ppo_spec = &config.spec.ppo;
