@@ -45,16 +45,20 @@ impl Heatmap {
     }
 }
 
+/// Characters for truth values from 0 to 1, for text output and terminals without colour.
+pub const ASCII_RAMP: &[u8] = b" .:-=+*#%@";
+
+/// The ASCII character of a truth value, clamped to [0, 1] (NaN as 0).
+pub fn ascii_level(value: f32) -> char {
+    let v = if value.is_nan() { 0.0 } else { value.clamp(0.0, 1.0) };
+    ASCII_RAMP[(v * (ASCII_RAMP.len() - 1) as f32).round() as usize] as char
+}
+
 impl Heatmap {
     /// The heatmap as text, one character per cell from ' ' (0) to '@' (1), with the reference
     /// objects marked 'O' (for logs, the README and terminals without colour).
     pub fn to_ascii(&self) -> String {
-        const RAMP: &[u8] = b" .:-=+*#%@";
-        let mut cells: Vec<u8> = self
-            .values
-            .iter()
-            .map(|v| RAMP[((v.clamp(0.0, 1.0) * (RAMP.len() - 1) as f32).round()) as usize])
-            .collect();
+        let mut cells: Vec<u8> = self.values.iter().map(|&v| ascii_level(v) as u8).collect();
         for [x, y] in &self.references {
             let c = ((f64::from(*x) / self.width * self.cols as f64) as usize).min(self.cols - 1);
             let r = ((f64::from(*y) / self.height * self.rows as f64) as usize).min(self.rows - 1);

@@ -15,8 +15,7 @@ use crate::objects::GameObject;
 /// The upper half block: fg colours the upper pixel, bg the lower one.
 pub const HALF_BLOCK: &str = "▀";
 
-/// The ASCII ramp of terminals without colour, from 0 to 1 (as [`Heatmap::to_ascii`]).
-pub const ASCII_RAMP: &[u8] = b" .:-=+*#%@";
+pub use crate::heatmap::{ascii_level, ASCII_RAMP};
 
 /// Colour stops of the heatmap ramp (viridis), at 0, 0.25, 0.5, 0.75 and 1.
 const STOPS: [(u8, u8, u8); 5] = [(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)];
@@ -32,11 +31,6 @@ pub fn palette(value: f32) -> Color {
     Color::Rgb(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
 
-/// The ASCII character of a truth value, clamped to [0, 1].
-pub fn ascii_level(value: f32) -> char {
-    let v = if value.is_nan() { 0.0 } else { value.clamp(0.0, 1.0) };
-    ASCII_RAMP[(v * (ASCII_RAMP.len() - 1) as f32).round() as usize] as char
-}
 
 /// Colour of the outline of an object of `category` drawn over a heatmap or a frame.
 pub fn object_color(category: &str) -> Color {
