@@ -297,11 +297,9 @@ impl Trainer {
         let out = opts.out.clone();
         let info = if opts.resume { RunInfo::load(&out)? } else { opts.info.clone() };
         let config = Config::load_with_overrides(&info.config, &info.overrides)?;
+        // Config::from_spec has checked `ppo` and both stages.
         let stage = config.stage(info.stage)?.clone();
-        let field = format!("stage{}", info.stage);
-        stage.check(&config.file, &field)?;
         let ppo_spec = &config.spec.ppo;
-        ppo_spec.check(&config.file)?;
         let yaml = config.to_yaml()?;
         if opts.resume {
             let saved = std::fs::read_to_string(out.join("config.yaml")).map_err(|e| Error::io(out.join("config.yaml"), e))?;
@@ -358,7 +356,8 @@ impl Trainer {
             _ => Workers::InProcess,
         };
         let mut envs = VecEnv::new(game, &stage.env, &config.layout, &config.spec.objects, ppo_spec.envs, ppo_spec.seed, &workers)?;
-        let first = envs.reset()?;
+        // A resumed run restores every env's state instead of starting new episodes.
+        let first = if opts.resume { Vec::new() } else { envs.reset()? };
         let mut trainer = Trainer {
             stage_number: info.stage,
             agent,
@@ -381,9 +380,10 @@ impl Trainer {
             stage,
             config,
         };
-        trainer.observe(&first);
         if opts.resume {
             trainer.restore()?;
+        } else {
+            trainer.observe(&first);
         }
         Ok(trainer)
     }
