@@ -314,39 +314,3 @@ impl App {
         Some(Action::Quit)
     }
 }
-
-/// The proxy file of each learned predicate of `config` that can be edited, or why not: a
-/// `{file: PATH}` entry or a grid in a proxy folder, relative to a config on disk.
-pub fn editable_proxies(config: &crate::config::Config) -> BTreeMap<String, Editable> {
-    use crate::config::Origin;
-    use crate::proxy::{ProxiesSpec, ProxySource};
-    let mut out = BTreeMap::new();
-    let dir = match &config.origin {
-        Origin::Dir(d) => Some(d.clone()),
-        Origin::Builtin => None,
-    };
-    let resolve = |rel: &str| -> Editable {
-        match &dir {
-            Some(d) => Ok(d.join(rel)),
-            None => Err(format!("{rel} belongs to the built-in config; copy the config to a folder to edit it")),
-        }
-    };
-    match &config.spec.aligner.proxies {
-        Some(ProxiesSpec::Map(map)) => {
-            for (name, source) in map {
-                let e = match source {
-                    ProxySource::File(f) => resolve(f),
-                    ProxySource::Primitive(_) => Err("its proxy is a primitive, which cannot be edited (give it {file: GRID.json} in the config)".into()),
-                };
-                out.insert(name.clone(), e);
-            }
-        }
-        Some(ProxiesSpec::Folder(folder)) => {
-            for name in config.spec.valuations.keys() {
-                out.insert(name.clone(), resolve(&format!("{folder}/{name}.json")));
-            }
-        }
-        None => {}
-    }
-    out
-}

@@ -25,7 +25,8 @@ use ratatui::backend::Backend;
 use ratatui::crossterm::event::{self, Event as TermEvent, KeyEventKind};
 use ratatui::Terminal;
 
-pub use app::{editable_proxies, Action, App, Panel, RunLabel, Source};
+pub use app::{Action, App, Panel, RunLabel, Source};
+pub use crate::proxy::editable_proxies;
 
 use crate::error::{Error, Result};
 use crate::train::TrainerHandle;
